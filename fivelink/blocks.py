@@ -1,0 +1,232 @@
+r"""The tendon building blocks A, B, E and F (Thompson & Giurintano; Giurintano et al. 1995).
+
+Each block is a length function of the world positions of a few control points (and, for B,
+of two points on the hinge axis). The functions are written once, on CasADi symbols, so that
+the same geometry is differentiated two ways: through the kinematics with respect to the
+joint angles (virtual work, ``paths``), and with respect to the points themselves (the forces
+the tendon exerts on its control points, used for the geometric moment arms and the joint
+reactions). Every block also returns a *margin*: positive while its geometry is valid.
+
+Units: any consistent length unit (fivelink passes metres).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+#: Block E: radius of the dorsal arc as a multiple of its chord (the paper's heuristic 1.3).
+E_RADIUS_RATIO = 1.3
+#: Block E: arc length / chord for an arc of radius 1.3 x chord, 2 rho asin(1 / (2 rho)).
+E_LENGTH_RATIO = 2.0 * E_RADIUS_RATIO * math.asin(1.0 / (2.0 * E_RADIUS_RATIO))
+#: Block F: tangents more than this far from the chord make the quartic arc invalid [rad].
+F_MAX_TANGENT_ANGLE = math.radians(75.0)
+#: Gauss-Legendre nodes for the length of the F arc.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
+
+
+def _norm(v: ca.SX) -> ca.SX:
+    return ca.sqrt(ca.dot(v, v))
+
+
+def _unit(v: ca.SX) -> ca.SX:
+    return v / _norm(v)
+
+
+def length_a(points: list[ca.SX]) -> tuple[ca.SX, ca.SX]:
+    r"""Block A: a straight polyline through control points carried by their bodies.
+
+    :math:`L = \sum_k |p_{k+1} - p_k|`. Each segment pulls the bodies at its ends along
+    itself. Margin: the shortest segment length (a zero-length segment has no direction).
+    """
+    seg = [_norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True)]
+    total = seg[0]
+    margin = seg[0]
+    for s in seg[1:]:
+        total = total + s
+        margin = ca.fmin(margin, s)
+    return total, margin
+
+
+def length_e(p0: ca.SX, p1: ca.SX) -> tuple[ca.SX, ca.SX]:
+    r"""Block E: an extensor tendon's dorsal travel over a joint on a circular arc through
+    its two points, of radius :math:`\rho c` with :math:`\rho = 1.3` and chord :math:`c`.
+
+    The arc subtends :math:`2\arcsin(1/(2\rho))` = 45.2 deg, so its length is
+    :math:`L = 2\rho\arcsin(1/(2\rho))\,c` = 1.0265 c: the block acts like its chord with
+    1.0265 times the chord's moment arm. The arc bulges away from the joint (dorsally); its
+    plane matters only for display. Margin: the chord length.
+    """
+    c = _norm(p1 - p0)
+    return E_LENGTH_RATIO * c, c
+
+
+def _theta_over_tan_half(theta: ca.SX) -> ca.SX:
+    """theta / tan(theta / 2), smooth through theta = 0 (where it is 2)."""
+    small = ca.fabs(theta) < 1e-4
+    safe = ca.if_else(small, 1.0, theta)
+    exact = safe * ca.cos(safe / 2) / ca.sin(safe / 2)
+    series = 2.0 - theta**2 / 6.0 - theta**4 / 360.0
+    return ca.if_else(small, series, exact)
+
+
+def length_b(
+    before: ca.SX, s1: ca.SX, s2: ca.SX, after: ca.SX, a: ca.SX, a_plus_u: ca.SX
+) -> tuple[ca.SX, ca.SX]:
+    r"""Block B: Landsmeer's third model over a hinge.
+
+    The tendon leaves a sheath fixed to the proximal bone at ``s1`` (sheath line from
+    ``before`` through ``s1``) and enters one fixed to the distal bone at ``s2`` (sheath line
+    from ``s2`` toward ``after``). Between them it follows the circular arc tangent to both
+    sheath lines, in the plane normal to the hinge axis (through ``a``, direction toward
+    ``a_plus_u``).
+
+    In that plane let :math:`\theta` be the angle the sheath lines turn through (signed about
+    the axis), :math:`d_k` the distance along sheath line k from the foot of the axis to the
+    sheath end, and :math:`y_k` the line's offset from the axis, positive on the inside of the
+    turn. With :math:`d = (d_1 + d_2)/2` and :math:`y = (y_1 + y_2)/2` the planar arc is
+
+    .. math:: L_p = d\,\theta / \tan(\theta/2) - y\,\theta,
+
+    exact for Landsmeer's symmetric case (sheath ends at distance d from the joint along each
+    bone, offset y): the tendon shortens by :math:`y\theta + 2d - d\theta/\tan(\theta/2)`
+    against the straight :math:`2d`, and its moment arm
+    :math:`y - d/\tan(\theta/2) + d\theta/(2\sin^2(\theta/2))` = :math:`y + d\theta/3 + ...`
+    grows with flexion. For unequal d_k or y_k the means make the arc of the symmetric joint
+    that has the same mean sheath geometry. The axial offset :math:`h` of the sheath ends
+    along the hinge axis adds a helical rise: :math:`L = \sqrt{L_p^2 + h^2}`.
+
+    When the arc no longer fits: the arc's tangent length is
+    :math:`e = d - y\tan(\theta/2)`; once :math:`e \le 0` (flexion beyond
+    :math:`2\arctan(d/y)`) the arc would have to pass through the joint and the model has no
+    geometry. The margin returned is :math:`e / d` (and :math:`d` must be positive);
+    ``paths`` raises :class:`~fivelink.exceptions.PathGeometryError` when it is not positive.
+    """
+    n = _unit(a_plus_u - a)
+
+    def proj(v: ca.SX) -> ca.SX:
+        return v - ca.dot(v, n) * n
+
+    t1 = _unit(proj(s1 - before))
+    t2 = _unit(proj(after - s2))
+    theta = ca.atan2(ca.dot(ca.cross(t1, t2), n), ca.dot(t1, t2))
+    d1 = ca.dot(proj(a - s1), t1)
+    d2 = ca.dot(proj(s2 - a), t2)
+    y1 = ca.dot(proj(s1 - a), ca.cross(n, t1))
+    y2 = ca.dot(proj(s2 - a), ca.cross(n, t2))
+    d = 0.5 * (d1 + d2)
+    y = 0.5 * (y1 + y2)
+    planar = d * _theta_over_tan_half(theta) - y * theta
+    h = ca.dot(s2 - s1, n)
+    length = ca.sqrt(planar**2 + h**2)
+    e = d - y * ca.tan(theta / 2)
+    margin = ca.fmin(e / d, d)
+    return length, margin
+
+
+def _f_coefficients(before, s, e, after):
+    """Chord frame and vector coefficients of the F quartic (see ``length_f``)."""
+    chord = e - s
+    c = _norm(chord)
+    x = chord / c
+    t1 = _unit(s - before)
+    t2 = _unit(after - e)
+    a1 = ca.dot(t1, x)
+    a2 = ca.dot(t2, x)
+    m1 = (t1 - a1 * x) / a1  # slope vector dY/dX at X = 0
+    m2 = (t2 - a2 * x) / a2  # slope vector dY/dX at X = c
+    coef_a = (m1 + m2) / (2 * c**3)
+    coef_b = -(3 * m1 + m2) / (2 * c)
+    return c, x, a1, a2, coef_a, coef_b, m1
+
+
+def length_f(before: ca.SX, s: ca.SX, e: ca.SX, after: ca.SX) -> tuple[ca.SX, ca.SX]:
+    r"""Block F: a fourth-order polynomial arc, continuous in position and slope with the
+    neighbouring segments (the paper's EPL/EPB dorsal travel over a joint and the FPL
+    insertion into the distal phalanx).
+
+    In the chord frame (X from ``s`` toward ``e``, chord length c) the arc is
+    :math:`Y = A X^4 + B X^2 + C X + D`, Y a vector normal to the chord. Position continuity
+    (Y(0) = Y(c) = 0) and slope continuity with the incoming segment (``before`` -> ``s``,
+    slope :math:`m_1`) and the outgoing one (``e`` -> ``after``, slope :math:`m_2`) give
+    :math:`D = 0, C = m_1, A = (m_1 + m_2)/(2c^3), B = -(3m_1 + m_2)/(2c)`. When the two
+    tangents and the chord are coplanar this is the paper's planar curve; otherwise each
+    normal component follows the same law. The length
+    :math:`\int_0^c \sqrt{1 + |Y'(X)|^2}\,dX` is taken by 16-point Gauss-Legendre quadrature.
+
+    Margin: :math:`\min(\cos\alpha_1, \cos\alpha_2) - \cos 75^\circ`, with
+    :math:`\alpha_k` the angle between tangent k and the chord: a tangent turned 75 deg or more
+    from the chord has no graph over it.
+    """
+    c, _x, a1, a2, coef_a, coef_b, m1 = _f_coefficients(before, s, e, after)
+    total = 0
+    for xi, wi in zip(_GL_X, _GL_W, strict=True):
+        xx = 0.5 * c * (xi + 1.0)
+        dy = 4 * coef_a * xx**3 + 2 * coef_b * xx + m1
+        total = total + wi * ca.sqrt(1 + ca.dot(dy, dy))
+    length = 0.5 * c * total
+    margin = ca.fmin(a1, a2) - math.cos(F_MAX_TANGENT_ANGLE)
+    return length, margin
+
+
+# ----------------------------------------------------------------------------- display
+# Numeric samplers of the same curves, for drawing (meshcat, plots). Inputs are arrays [any
+# length unit], outputs (n, 3) polylines from the block's start to its end.
+
+
+def _np_unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def sample_e(p0: np.ndarray, p1: np.ndarray, away_from: np.ndarray, n: int = 16) -> np.ndarray:
+    """Points on the E arc from ``p0`` to ``p1``, bulging away from ``away_from``."""
+    chord = p1 - p0
+    c = np.linalg.norm(chord)
+    x = chord / c
+    mid = 0.5 * (p0 + p1)
+    out = mid - away_from
+    out = out - out.dot(x) * x
+    yv = _np_unit(out) if np.linalg.norm(out) > 1e-12 else _np_unit(np.cross(x, [0, 0, 1.0]))
+    r = E_RADIUS_RATIO * c
+    half = math.asin(c / (2 * r))
+    centre = mid - yv * r * math.cos(half)
+    phis = np.linspace(-half, half, n)
+    return np.array([centre + r * (math.cos(p) * yv - math.sin(p) * x) for p in phis])[::-1] * 1.0
+
+
+def sample_f(before, s, e, after, n: int = 16) -> np.ndarray:
+    """Points on the F arc from ``s`` to ``e``."""
+    before, s, e, after = (np.asarray(v, dtype=float) for v in (before, s, e, after))
+    chord = e - s
+    c = np.linalg.norm(chord)
+    x = chord / c
+    t1, t2 = _np_unit(s - before), _np_unit(after - e)
+    a1, a2 = t1 @ x, t2 @ x
+    m1, m2 = (t1 - a1 * x) / a1, (t2 - a2 * x) / a2
+    ca_, cb_ = (m1 + m2) / (2 * c**3), -(3 * m1 + m2) / (2 * c)
+    xs = np.linspace(0.0, c, n)
+    return np.array([s + xx * x + ca_ * xx**4 + cb_ * xx**2 + m1 * xx for xx in xs])
+
+
+def sample_b(before, s1, s2, after, a, u, n: int = 16) -> np.ndarray:
+    """Points on the B arc from ``s1`` to ``s2``: the planar Landsmeer arc of the mean
+    sheath geometry, placed between the two sheath ends and lifted along the axis."""
+    before, s1, s2, after, a = (np.asarray(v, dtype=float) for v in (before, s1, s2, after, a))
+    nrm = _np_unit(np.asarray(u, dtype=float))
+
+    def proj(v):
+        return v - v.dot(nrm) * nrm
+
+    t1, t2 = _np_unit(proj(s1 - before)), _np_unit(proj(after - s2))
+    # Quadratic Bezier tangent to both sheath lines: a display curve through the two ends.
+    cross = np.cross(t1, t2).dot(nrm)
+    if abs(cross) < 1e-9:
+        ctrl = 0.5 * (s1 + s2)
+    else:
+        w = proj(s2 - s1)
+        lam = np.cross(w, t2).dot(nrm) / cross
+        ctrl = s1 + lam * t1 + 0.5 * (s2 - s1).dot(nrm) * nrm
+    ts = np.linspace(0.0, 1.0, n)[:, None]
+    return (1 - ts) ** 2 * s1 + 2 * (1 - ts) * ts * ctrl + ts**2 * s2

@@ -1,0 +1,54 @@
+"""Exceptions raised by fivelink.
+
+Every error carries its context (the file, the key, the valid choices) in its message, so the
+CLI can print it as one line. Validation raises; it never asserts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class FivelinkError(Exception):
+    """Base class for fivelink exceptions."""
+
+
+class DataFileError(FivelinkError):
+    """A data file is missing, malformed, incomplete or holds an invalid value."""
+
+    def __init__(self, path: object, message: str) -> None:
+        self.path = str(path)
+        super().__init__(f"{self.path}: {message}")
+
+
+class UnknownName(FivelinkError):
+    """A name (posture, muscle, joint, solver, ...) that is not one of the valid choices."""
+
+    def __init__(self, kind: str, name: str, available: Sequence[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.available = tuple(available)
+        super().__init__(
+            f"Unknown {kind} '{name}'. Available: {', '.join(sorted(self.available))}"
+        )
+
+
+class AngleOutOfRange(FivelinkError):
+    """A joint angle lies outside the joint's range of motion."""
+
+    def __init__(self, joint: str, angle_deg: float, lo_deg: float, hi_deg: float) -> None:
+        self.joint = joint
+        self.angle_deg = angle_deg
+        self.range_deg = (lo_deg, hi_deg)
+        super().__init__(
+            f"Angle {joint}={angle_deg:g} deg is outside its range [{lo_deg:g}, {hi_deg:g}] deg "
+            "(pass allow_out_of_range=True, or --allow-out-of-range, to accept it)"
+        )
+
+
+class InvalidValue(FivelinkError):
+    """A numeric input that is NaN, infinite or otherwise unusable."""
+
+
+class PathGeometryError(FivelinkError):
+    """A tendon building block has no valid geometry in the requested posture."""

@@ -1,0 +1,220 @@
+"""Frozen data objects of the thumb model: skeleton, tendons, postures.
+
+All quantities are SI (m, rad, m^2); ``io`` converts from the files' mm, deg and cm^2.
+Arrays are read-only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+#: Hinges in the paper's order, proximal to distal.
+JOINT_NAMES: tuple[str, ...] = ("cmc_fe", "cmc_aa", "mp_fe", "mp_aa", "ip_fe")
+#: Bodies in chain order; body k (k >= 1) is moved by joints 0..k-1.
+BODY_NAMES: tuple[str, ...] = (
+    "trapezium",
+    "cmc_link",
+    "metacarpal",
+    "mp_link",
+    "proximal_phalanx",
+    "distal_phalanx",
+)
+#: The nine muscle-tendon units of the paper.
+MUSCLE_NAMES: tuple[str, ...] = ("FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI")
+#: Building blocks of the tendon paths.
+BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F")
+#: Selectable PCSA sets; the first is the default.
+PCSA_SETS: tuple[str, ...] = ("jacobson-lieber", "ruhm")
+MP_AXIS_ORDERS: tuple[str, ...] = ("fe_proximal", "aa_proximal")
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def body_index(body: str) -> int:
+    """Position of a body in the chain (0 = trapezium)."""
+    return BODY_NAMES.index(body)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A hinge: a line (point, unit direction) fixed in its parent body.
+
+    Attributes:
+        name: One of ``JOINT_NAMES``.
+        parent: Body that carries the axis.
+        child: Body that the hinge moves.
+        point: A point on the axis at the reference posture, trapezium frame [m].
+        direction: Unit direction of the axis; positive rotation = flexion or abduction.
+        range: Range of motion (lo, hi) [rad].
+        source: Where the numbers come from.
+    """
+
+    name: str
+    parent: str
+    child: str
+    point: np.ndarray
+    direction: np.ndarray
+    range: tuple[float, float]
+    source: str = ""
+    range_source: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "point", _frozen(self.point))
+        object.__setattr__(self, "direction", _frozen(self.direction))
+
+
+@dataclass(frozen=True)
+class Landmark:
+    """A named point fixed in a body, given at the reference posture [m]."""
+
+    name: str
+    body: str
+    position: np.ndarray
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _frozen(self.position))
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """The five-hinge thumb: joints in chain order, landmarks, MP axis order."""
+
+    name: str
+    joints: tuple[Joint, ...]
+    landmarks: Mapping[str, Landmark]
+    mp_axis_order: str = "fe_proximal"
+    description: str = ""
+    path: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "landmarks", MappingProxyType(dict(self.landmarks)))
+
+    def joint(self, name: str) -> Joint:
+        """The joint called ``name``."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        from .exceptions import UnknownName
+
+        raise UnknownName("joint", name, JOINT_NAMES)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower joint limits [rad], in ``JOINT_NAMES`` order."""
+        return np.array([j.range[0] for j in self.joints])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper joint limits [rad], in ``JOINT_NAMES`` order."""
+        return np.array([j.range[1] for j in self.joints])
+
+
+@dataclass(frozen=True)
+class ControlPoint:
+    """A tendon control point fixed in a body, given at the reference posture [m]."""
+
+    name: str
+    body: str
+    position: np.ndarray
+    source: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _frozen(self.position))
+
+
+@dataclass(frozen=True)
+class Block:
+    """One building block of a tendon path.
+
+    Attributes:
+        kind: ``A`` straight polyline, ``B`` Landsmeer III arc, ``E`` dorsal circular arc
+            (radius 1.3 x chord), ``F`` quartic arc (C1 with its neighbours).
+        points: Control points the block runs through, in path order (A: two or more;
+            B, E, F: exactly two, start and end).
+        joint: Hinge the block crosses (B: the arc lies in the plane normal to it; E: the arc
+            bulges away from it).
+        before: B and F: point before ``points[0]`` that sets the incoming tangent.
+        after: B and F: point after ``points[-1]`` that sets the outgoing tangent.
+    """
+
+    kind: str
+    points: tuple[str, ...]
+    joint: str | None = None
+    before: str | None = None
+    after: str | None = None
+
+
+@dataclass(frozen=True)
+class Tendon:
+    """A muscle-tendon unit: its control points, its blocks and its PCSA sets."""
+
+    name: str
+    pattern: str
+    points: tuple[ControlPoint, ...]
+    blocks: tuple[Block, ...]
+    pcsa: Mapping[str, float]  # [m^2] per PCSA set
+    pcsa_source: Mapping[str, str]
+    description: str = ""
+    pattern_note: str = ""
+    path: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pcsa", MappingProxyType(dict(self.pcsa)))
+        object.__setattr__(self, "pcsa_source", MappingProxyType(dict(self.pcsa_source)))
+
+    def point(self, name: str) -> ControlPoint:
+        """The control point called ``name``."""
+        for p in self.points:
+            if p.name == name:
+                return p
+        from .exceptions import UnknownName
+
+        raise UnknownName(f"control point of {self.name}", name, [p.name for p in self.points])
+
+
+@dataclass(frozen=True)
+class Load:
+    """External load on the thumb: unit direction and application point on a body.
+
+    The force applied to the thumb is ``magnitude * direction`` with ``direction`` fixed in
+    ``body`` (it turns with the distal phalanx).
+    """
+
+    body: str
+    point: np.ndarray  # [m], reference posture, trapezium frame
+    direction: np.ndarray  # unit, in the body frame (= trapezium frame at reference)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "point", _frozen(self.point))
+        object.__setattr__(self, "direction", _frozen(self.direction))
+
+
+@dataclass(frozen=True)
+class Posture:
+    """A task posture: five joint angles and the load."""
+
+    name: str
+    angles: Mapping[str, float]  # [rad]
+    load: Load | None
+    description: str = ""
+    angles_source: str = ""
+    path: str = ""
+    extra: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "angles", MappingProxyType(dict(self.angles)))
+
+    @property
+    def q(self) -> np.ndarray:
+        """Angles [rad] in ``JOINT_NAMES`` order."""
+        return np.array([self.angles[j] for j in JOINT_NAMES])
