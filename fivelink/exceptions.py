@@ -28,9 +28,7 @@ class UnknownName(FivelinkError):
         self.kind = kind
         self.name = name
         self.available = tuple(available)
-        super().__init__(
-            f"Unknown {kind} '{name}'. Available: {', '.join(sorted(self.available))}"
-        )
+        super().__init__(f"Unknown {kind} '{name}'. Available: {', '.join(sorted(self.available))}")
 
 
 class AngleOutOfRange(FivelinkError):
@@ -52,3 +50,7 @@ class InvalidValue(FivelinkError):
 
 class PathGeometryError(FivelinkError):
     """A tendon building block has no valid geometry in the requested posture."""
+
+
+class UsageError(FivelinkError):
+    """The command line was not understood (unknown command, option or choice)."""

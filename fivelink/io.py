@@ -20,6 +20,7 @@ from .spec import (
     BODY_NAMES,
     JOINT_NAMES,
     MP_AXIS_ORDERS,
+    MUSCLE_NAMES,
     PCSA_SETS,
     Block,
     ControlPoint,
@@ -78,7 +79,9 @@ class _Table:
             raise self.fail(key, "expected an array of tables ([[...]])")
         return [_Table(self.path, v, f"{self._key(key)}[{i}].") for i, v in enumerate(value)]
 
-    def str(self, key: str, choices: Iterable[str] | None = None, default: str | None = None) -> str:
+    def str(
+        self, key: str, choices: Iterable[str] | None = None, default: str | None = None
+    ) -> str:
         if default is not None and key not in self.data:
             return default
         value = self.get(key)
@@ -248,7 +251,9 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
         pts = bt.str_list("points")
         for p in pts:
             if p not in seen:
-                raise bt.fail("points", f"unknown control point '{p}'; defined: {', '.join(sorted(seen))}")
+                raise bt.fail(
+                    "points", f"unknown control point '{p}'; defined: {', '.join(sorted(seen))}"
+                )
         joint = bt.str("joint", JOINT_NAMES) if bt.has("joint") else None
         before = bt.str("before", sorted(seen)) if bt.has("before") else None
         after = bt.str("after", sorted(seen)) if bt.has("after") else None
@@ -257,23 +262,29 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
         if kind in "BEF" and len(pts) != 2:
             raise bt.fail("points", f"block {kind} spans exactly two points (start, end)")
         if kind in "BE" and joint is None:
-            raise DataFileError(path, f"missing key '{bt.prefix}joint' (block {kind} crosses a hinge)")
+            raise DataFileError(
+                path, f"missing key '{bt.prefix}joint' (block {kind} crosses a hinge)"
+            )
         if kind in "BF" and (before is None or after is None):
             raise DataFileError(
-                path, f"missing key '{bt.prefix}{'before' if before is None else 'after'}' "
-                f"(block {kind} takes its tangents from the neighbouring points)"
+                path,
+                f"missing key '{bt.prefix}{'before' if before is None else 'after'}' "
+                f"(block {kind} takes its tangents from the neighbouring points)",
             )
         blocks.append(Block(kind=kind, points=pts, joint=joint, before=before, after=after))
     for prev, nxt in zip(blocks[:-1], blocks[1:], strict=True):
         if prev.points[-1] != nxt.points[0]:
             raise DataFileError(
-                path, f"blocks do not join: one ends at '{prev.points[-1]}', the next starts at "
-                f"'{nxt.points[0]}'"
+                path,
+                f"blocks do not join: one ends at '{prev.points[-1]}', the next starts at "
+                f"'{nxt.points[0]}'",
             )
     pattern = root.str("pattern")
     actual = "".join(b.kind for b in blocks)
     if pattern != actual:
-        raise DataFileError(path, f"key 'pattern': '{pattern}' does not match the blocks ('{actual}')")
+        raise DataFileError(
+            path, f"key 'pattern': '{pattern}' does not match the blocks ('{actual}')"
+        )
     pcsa_t = root.table("pcsa_cm2")
     src_t = root.table("pcsa_source")
     pcsa = {s: pcsa_t.number(s, positive=True) * CM2 for s in PCSA_SETS}
@@ -296,7 +307,13 @@ def load_tendons(
 ) -> tuple[Tendon, ...]:
     """Load the tendons of a directory (default: the shipped nine), in file-name order or in
     the order of ``names``."""
-    names = list(names) if names is not None else available("tendons", directory)
+    if names is None:
+        # The paper's muscles in the paper's order, then any others by name.
+        names = sorted(
+            available("tendons", directory),
+            key=lambda n: (MUSCLE_NAMES.index(n) if n in MUSCLE_NAMES else len(MUSCLE_NAMES), n),
+        )
+    names = list(names)
     if not names:
         raise DataFileError(directory or data_dir("tendons"), "no tendon files (*.toml)")
     return tuple(load_tendon(n, directory) for n in names)
@@ -325,7 +342,10 @@ def load_posture(
             skel = skeleton or load_skeleton()
             lname = lt.str("landmark")
             if lname not in skel.landmarks:
-                raise lt.fail("landmark", f"unknown landmark '{lname}'; valid: {', '.join(sorted(skel.landmarks))}")
+                raise lt.fail(
+                    "landmark",
+                    f"unknown landmark '{lname}'; valid: {', '.join(sorted(skel.landmarks))}",
+                )
             mark = skel.landmarks[lname]
             if mark.body != body:
                 raise lt.fail("landmark", f"landmark '{lname}' is on {mark.body}, not {body}")

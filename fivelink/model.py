@@ -116,7 +116,9 @@ def body_placements(thumb: ThumbModel, q: np.ndarray) -> list[pin.SE3]:
     return [data.oMi[k].copy() for k in range(len(BODY_NAMES))]
 
 
-def point_in_world(thumb: ThumbModel, placements: list[pin.SE3], body: str, p_ref: np.ndarray) -> np.ndarray:
+def point_in_world(
+    thumb: ThumbModel, placements: list[pin.SE3], body: str, p_ref: np.ndarray
+) -> np.ndarray:
     """World position [m] of a point fixed in ``body`` given at the reference posture."""
     k = body_index(body)
     return placements[k].act(np.asarray(p_ref, dtype=float) - thumb.body_origin(body))

@@ -84,8 +84,12 @@ def _tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[c
             length, margin = blocks.length_e(pos[b.points[0]], pos[b.points[1]])
         elif b.kind == "B":
             length, margin = blocks.length_b(
-                pos[b.before], pos[b.points[0]], pos[b.points[1]], pos[b.after],
-                pos[f"axis:{b.joint}"], pos[f"axis:{b.joint}+u"],
+                pos[b.before],
+                pos[b.points[0]],
+                pos[b.points[1]],
+                pos[b.after],
+                pos[f"axis:{b.joint}"],
+                pos[f"axis:{b.joint}+u"],
             )
         else:  # "F"
             length, margin = blocks.length_f(
@@ -148,8 +152,11 @@ def compile_paths(thumb: ThumbModel, tendons: Sequence[Tendon]) -> PathModel:
         all_nodes.append(tuple(nodes))
     lvec = ca.vertcat(*lengths)
     f_q = ca.Function(
-        "tendon_paths", [q], [lvec, -ca.jacobian(lvec, q), ca.vertcat(*margins)],
-        ["q"], ["length", "moment_arm", "margin"],
+        "tendon_paths",
+        [q],
+        [lvec, -ca.jacobian(lvec, q), ca.vertcat(*margins)],
+        ["q"],
+        ["length", "moment_arm", "margin"],
     )
     return PathModel(
         thumb=thumb,

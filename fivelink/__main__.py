@@ -1,0 +1,5 @@
+"""``python -m fivelink``."""
+
+from .cli import entry
+
+entry()

@@ -1,0 +1,236 @@
+"""The ``fivelink`` command line. ``main(argv) -> int``; errors are one line on stderr and
+exit code 1. Heavy backends (Pinocchio, CasADi, cvxpy) are imported only by the commands
+that need them, so ``fivelink --help`` and ``fivelink postures`` start fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+from . import io
+from .exceptions import FivelinkError, InvalidValue, UnknownName, UsageError
+from .resources import DEFAULT_MODEL
+from .spec import JOINT_NAMES, MP_AXIS_ORDERS, PCSA_SETS
+from .tables import format_table
+from .units import CM2, DEG, MM
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line and exit code 1."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def parse_angles(text: str | None) -> dict[str, float]:
+    """Parse ``cmc_fe=10,ip_fe=20`` into {joint: deg}."""
+    if not text:
+        return {}
+    out: dict[str, float] = {}
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise InvalidValue(
+                f"--angles: expected joint=deg, got '{item}' (joints: {', '.join(JOINT_NAMES)})"
+            )
+        if name not in JOINT_NAMES:
+            raise UnknownName("joint", name, JOINT_NAMES)
+        try:
+            deg = float(value)
+        except ValueError:
+            raise InvalidValue(f"--angles: {name}='{value}' is not a number") from None
+        if not math.isfinite(deg):
+            raise InvalidValue(f"--angles: {name}={value} is not a finite number")
+        out[name] = deg
+    return out
+
+
+def _add_data_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--model", default=DEFAULT_MODEL, help="skeleton: a name in models/ or a .toml path"
+    )
+    p.add_argument("--models-dir", default=None, help="directory of skeleton files")
+    p.add_argument("--tendons", default=None, metavar="DIR", help="directory of tendon files")
+    p.add_argument("--postures", default=None, metavar="DIR", help="directory of posture files")
+    p.add_argument(
+        "--mp-order",
+        choices=MP_AXIS_ORDERS,
+        default=None,
+        help="MP axis order (default: the model file's)",
+    )
+    p.add_argument("--pcsa-set", choices=PCSA_SETS, default=PCSA_SETS[0], help="PCSA data set")
+
+
+def _add_posture_options(p: argparse.ArgumentParser, required: bool = False) -> None:
+    p.add_argument(
+        "posture",
+        nargs=None if required else "?",
+        help="posture name (see `fivelink postures`) or .toml path",
+    )
+    p.add_argument(
+        "--angles", default=None, help="override or define angles [deg]: cmc_fe=10,ip_fe=20"
+    )
+    p.add_argument(
+        "--allow-out-of-range", action="store_true", help="accept angles outside the joint ranges"
+    )
+
+
+def _skeleton(args):
+    return io.load_skeleton(args.model, args.models_dir, args.mp_order)
+
+
+def _posture_q(args, skeleton):
+    """(posture name, posture or None, q [rad]) from the positional posture and --angles."""
+    from .model import q_from_angles
+
+    angles = parse_angles(args.angles)
+    posture = None
+    if args.posture:
+        posture = io.load_posture(args.posture, args.postures, skeleton)
+    elif not angles:
+        raise InvalidValue(
+            "give a posture name or --angles (postures: "
+            + ", ".join(io.available("postures", args.postures))
+            + ")"
+        )
+    q = q_from_angles(
+        skeleton,
+        angles,
+        base=posture.angles if posture else None,
+        degrees=True,
+        allow_out_of_range=args.allow_out_of_range,
+    )
+    name = posture.name if posture else "custom"
+    if posture and angles:
+        name += " (angles overridden)"
+    return name, posture, q
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def cmd_postures(args) -> int:
+    skeleton = _skeleton(args)
+    rows = []
+    for name in io.available("postures", args.postures):
+        p = io.load_posture(name, args.postures, skeleton)
+        angles = ", ".join(f"{p.angles[j] / DEG:g}" for j in JOINT_NAMES)
+        load = (
+            "-"
+            if p.load is None
+            else (
+                f"{p.load.body} at ({', '.join(f'{v / MM:.1f}' for v in p.load.point)}) mm, "
+                f"dir ({', '.join(f'{v:.3f}' for v in p.load.direction)})"
+            )
+        )
+        rows.append([p.name, angles, load, p.description])
+    print(
+        format_table(
+            ["posture", "angles [deg] " + "/".join(JOINT_NAMES), "load", "description"], rows
+        )
+    )
+    return 0
+
+
+def cmd_muscles(args) -> int:
+    tendons = io.load_tendons(args.tendons)
+    rows = [
+        [
+            t.name,
+            t.pattern,
+            t.pcsa[PCSA_SETS[0]] / CM2,
+            t.pcsa[PCSA_SETS[1]] / CM2,
+            t.pcsa_source[args.pcsa_set],
+        ]
+        for t in tendons
+    ]
+    headers = [
+        "muscle",
+        "pattern",
+        f"PCSA {PCSA_SETS[0]} [cm^2]",
+        f"PCSA {PCSA_SETS[1]} [cm^2]",
+        f"source ({args.pcsa_set})",
+    ]
+    print(format_table(headers, rows))
+    print(f"\ndefault PCSA set: {PCSA_SETS[0]}; selected: {args.pcsa_set}")
+    return 0
+
+
+def cmd_moment_arms(args) -> int:
+    from .model import build_thumb_model
+    from .paths import compile_paths, lengths_and_moment_arms
+
+    skeleton = _skeleton(args)
+    name, _posture, q = _posture_q(args, skeleton)
+    pm = compile_paths(build_thumb_model(skeleton), io.load_tendons(args.tendons))
+    length, arms = lengths_and_moment_arms(pm, q, allow_out_of_range=args.allow_out_of_range)
+    angles = {j: round(float(a / DEG), 9) for j, a in zip(JOINT_NAMES, q, strict=True)}
+    if args.json:
+        out = {
+            "posture": name,
+            "model": skeleton.name,
+            "mp_axis_order": skeleton.mp_axis_order,
+            "angles_deg": angles,
+            "moment_arms_mm": {
+                m: {j: float(arms[i, k] / MM) for k, j in enumerate(JOINT_NAMES)}
+                for i, m in enumerate(pm.names)
+            },
+            "length_mm": {m: float(length[i] / MM) for i, m in enumerate(pm.names)},
+        }
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"posture: {name}   model: {skeleton.name} (MP axes {skeleton.mp_axis_order})")
+    print("angles [deg]: " + ", ".join(f"{j}={a:g}" for j, a in angles.items()))
+    print("moment arms [mm]: + flexes / abducts; virtual work r = -dL/dq\n")
+    rows = [
+        [m, *(float(arms[i, k] / MM) for k in range(len(JOINT_NAMES))), float(length[i] / MM)]
+        for i, m in enumerate(pm.names)
+    ]
+    print(format_table(["muscle", *(f"{j} [mm]" for j in JOINT_NAMES), "length [mm]"], rows))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="fivelink",
+        description="Static musculoskeletal optimization of the thumb (virtual five-link model).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser("postures", help="list the task postures")
+    _add_data_options(p)
+    p.set_defaults(func=cmd_postures)
+    p = sub.add_parser("muscles", help="list the muscles: pattern, PCSA [cm^2], source")
+    _add_data_options(p)
+    p.set_defaults(func=cmd_muscles)
+    p = sub.add_parser(
+        "moment-arms", help="moment arms [mm] of the nine muscles about the five hinges"
+    )
+    _add_data_options(p)
+    _add_posture_options(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_moment_arms)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return int(args.func(args))
+    except FivelinkError as exc:
+        sys.stderr.write(f"fivelink: error: {exc}\n")
+        return 1
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    raise SystemExit(main())

@@ -1,0 +1,161 @@
+"""Bad data files are one clear error naming the file and the key."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+import fivelink as fl
+from fivelink.exceptions import DataFileError, UnknownName
+from fivelink.resources import data_dir
+
+
+def _copy(tmp_path: Path, kind: str) -> Path:
+    dst = tmp_path / kind
+    shutil.copytree(data_dir(kind), dst)
+    return dst
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text, old
+    path.write_text(text.replace(old, new, 1))
+
+
+def test_every_number_carries_its_source(skeleton, tendons, task_postures):
+    for j in skeleton.joints:
+        assert j.source and j.range_source
+    for lm in skeleton.landmarks.values():
+        assert lm.source
+    for t in tendons:
+        for p in t.points:
+            assert p.source.strip()
+        assert all(t.pcsa_source.values())
+    for p in task_postures.values():
+        assert p.angles_source.startswith("estimate")
+        assert p.load is not None and p.load.source
+
+
+def test_estimates_are_labelled(tendons):
+    """A point that is not a RUHM node or a derived mean of RUHM nodes says 'estimate'."""
+    for t in tendons:
+        for p in t.points:
+            s = p.source
+            assert s.startswith(("RUHM", "DERIVED", "estimate")), (t.name, p.name, s)
+            if "moved" in s:
+                assert "estimate" in s
+
+
+def test_paper_patterns(tendons):
+    patterns = {t.name: t.pattern for t in tendons}
+    assert patterns == {
+        "FPL": "ABAF",
+        "EPL": "EAFAF",
+        "EPB": "EAFA",
+        "FPB": "A",
+        "OPP": "A",
+        "ADP": "A",
+        "APL": "A",
+        "APB": "A",
+        "FDI": "A",
+    }
+
+
+def test_pcsa_sets(tendons):
+    for t in tendons:
+        assert set(t.pcsa) == set(fl.PCSA_SETS)
+        assert all(v > 0 for v in t.pcsa.values())
+
+
+def test_unknown_names_list_the_valid_choices():
+    with pytest.raises(
+        UnknownName, match="Unknown posture 'fist'. Available: key-pinch, screwdriver"
+    ):
+        fl.load_posture("fist")
+    with pytest.raises(UnknownName, match="Unknown tendon 'XYZ'. Available: ADP, APB"):
+        fl.load_tendon("XYZ")
+
+
+def test_non_unit_axis(tmp_path):
+    models = _copy(tmp_path, "models")
+    _edit(
+        models / "hollister-ruhm.toml", "direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 1.1]"
+    )
+    with pytest.raises(
+        DataFileError,
+        match=r"ruhm.toml: key 'joints.cmc_fe.direction': direction must be a unit vector",
+    ):
+        fl.load_skeleton("hollister-ruhm", models)
+
+
+def test_nan_in_a_file(tmp_path):
+    models = _copy(tmp_path, "models")
+    _edit(
+        models / "hollister-ruhm.toml",
+        "point_mm = [0.0, 27.128, 0.0]",
+        "point_mm = [nan, 27.128, 0.0]",
+    )
+    with pytest.raises(DataFileError, match=r"'joints.cmc_fe.point_mm': expected finite numbers"):
+        fl.load_skeleton("hollister-ruhm", models)
+
+
+def test_negative_pcsa(tmp_path):
+    tendons = _copy(tmp_path, "tendons")
+    _edit(tendons / "FPL.toml", "jacobson-lieber = 1.70", "jacobson-lieber = -1.70")
+    with pytest.raises(
+        DataFileError, match=r"FPL.toml: key 'pcsa_cm2.jacobson-lieber': must be > 0"
+    ):
+        fl.load_tendons(tendons)
+
+
+def test_missing_key(tmp_path):
+    tendons = _copy(tmp_path, "tendons")
+    _edit(tendons / "APL.toml", 'body = "metacarpal"\n', "")
+    with pytest.raises(DataFileError, match=r"APL.toml: missing key 'points\[1\].body'"):
+        fl.load_tendon("APL", tendons)
+
+
+def test_malformed_toml(tmp_path):
+    tendons = _copy(tmp_path, "tendons")
+    (tendons / "APB.toml").write_text("name = \n")
+    with pytest.raises(DataFileError, match=r"APB.toml: malformed TOML"):
+        fl.load_tendon("APB", tendons)
+
+
+def test_pattern_must_match_blocks(tmp_path):
+    tendons = _copy(tmp_path, "tendons")
+    _edit(tendons / "FPL.toml", 'pattern = "ABAF"', 'pattern = "ABA"')
+    with pytest.raises(DataFileError, match="'ABA' does not match the blocks \\('ABAF'\\)"):
+        fl.load_tendon("FPL", tendons)
+
+
+def test_unknown_body_and_point(tmp_path):
+    tendons = _copy(tmp_path, "tendons")
+    _edit(tendons / "OPP.toml", 'body = "metacarpal"', 'body = "radius"')
+    with pytest.raises(DataFileError, match="'radius' is not one of trapezium, cmc_link"):
+        fl.load_tendon("OPP", tendons)
+    _edit(
+        tendons / "APL.toml",
+        'points = ["first_compartment", "insertion"]',
+        'points = ["first_compartment", "nowhere"]',
+    )
+    with pytest.raises(DataFileError, match="unknown control point 'nowhere'"):
+        fl.load_tendon("APL", tendons)
+
+
+def test_posture_angle_unknown_joint(tmp_path):
+    postures = _copy(tmp_path, "postures")
+    _edit(postures / "key-pinch.toml", "ip_fe = 20.0", "ip_fe = 20.0\ndip = 3.0")
+    with pytest.raises(DataFileError, match="'angles_deg.dip': unknown joint; valid: cmc_fe"):
+        fl.load_posture("key-pinch", postures)
+
+
+def test_load_direction_must_be_unit(tmp_path):
+    postures = _copy(tmp_path, "postures")
+    _edit(
+        postures / "wide-grasp.toml", "direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 2.0]"
+    )
+    with pytest.raises(DataFileError, match="'load.direction': direction must be a unit vector"):
+        fl.load_posture("wide-grasp", postures)
