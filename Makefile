@@ -12,7 +12,7 @@ $(BIN)/fivelink: pyproject.toml
 
 .PHONY: report test lint bench
 report: $(BIN)/fivelink
-	$(BIN)/fivelink moment-arms key-pinch
+	$(BIN)/fivelink report
 
 test: $(BIN)/fivelink
 	$(BIN)/ruff check .

@@ -198,6 +198,102 @@ def cmd_moment_arms(args) -> int:
     return 0
 
 
+SOLVER_CHOICES = ("osqp", "clarabel", "ipopt")
+
+
+def parse_load(text: str) -> float:
+    """--load [N]: a finite, non-negative number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InvalidValue(f"--load: '{text}' is not a number of newtons") from None
+    if not math.isfinite(value) or value < 0:
+        raise InvalidValue(f"--load must be a finite, non-negative number of newtons, got {text}")
+    return value
+
+
+def parse_without(text: str | None, names: Sequence[str]) -> tuple[str, ...]:
+    """--without FPL,APB: muscles that produce no force."""
+    if not text:
+        return ()
+    out = tuple(n.strip() for n in text.split(",") if n.strip())
+    for n in out:
+        if n not in names:
+            raise UnknownName("muscle", n, names)
+    return out
+
+
+def _add_solve_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--load", default="10", help="load magnitude [N] (default 10)")
+    p.add_argument("--solver", choices=SOLVER_CHOICES, default="osqp", help="optimization backend")
+    p.add_argument(
+        "--sigma-max", type=float, default=None, help="optional maximum muscle stress [N/cm^2]"
+    )
+    p.add_argument("--without", default=None, help="muscles that produce no force: FPL,APB")
+
+
+def _paths(args, skeleton):
+    from .model import build_thumb_model
+    from .paths import compile_paths
+
+    return compile_paths(build_thumb_model(skeleton), io.load_tendons(args.tendons))
+
+
+def cmd_solve(args) -> int:
+    from .report import format_result, result_to_csv, result_to_dict, run_posture
+
+    skeleton = _skeleton(args)
+    load = parse_load(args.load)
+    name, posture, q = _posture_q(args, skeleton)
+    if posture is None:
+        raise InvalidValue(
+            "solve needs a posture (it gives the load); --angles only overrides its angles"
+        )
+    pm = _paths(args, skeleton)
+    res = run_posture(
+        pm,
+        posture,
+        q=q,
+        load_n=load,
+        solver=args.solver,
+        pcsa_set=args.pcsa_set,
+        sigma_max=args.sigma_max,
+        without=parse_without(args.without, pm.names),
+        allow_out_of_range=args.allow_out_of_range,
+    )
+    if args.json:
+        print(json.dumps(result_to_dict(pm, res), indent=2))
+    elif args.csv:
+        sys.stdout.write(result_to_csv(pm, res))
+    else:
+        print(format_result(pm, res))
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import format_report, run_report
+
+    skeleton = _skeleton(args)
+    load = parse_load(args.load)
+    pm = _paths(args, skeleton)
+    postures = [
+        io.load_posture(n, args.postures, skeleton) for n in io.available("postures", args.postures)
+    ]
+    order = ["key-pinch", "screwdriver", "tip-pinch", "wide-grasp"]
+    postures.sort(key=lambda p: (order.index(p.name) if p.name in order else len(order), p.name))
+    results = run_report(
+        pm,
+        postures,
+        load_n=load,
+        solver=args.solver,
+        pcsa_set=args.pcsa_set,
+        sigma_max=args.sigma_max,
+        without=parse_without(args.without, pm.names),
+    )
+    print(format_report(pm, results, load))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="fivelink",
@@ -217,6 +313,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_posture_options(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_moment_arms)
+    p = sub.add_parser("solve", help="muscle forces [N] and joint reactions of one posture")
+    _add_data_options(p)
+    _add_posture_options(p, required=True)
+    _add_solve_options(p)
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print JSON")
+    fmt.add_argument("--csv", action="store_true", help="print CSV")
+    p.set_defaults(func=cmd_solve)
+    p = sub.add_parser("report", help="Tables 1-3 of the paper for the four postures")
+    _add_data_options(p)
+    _add_solve_options(p)
+    p.set_defaults(func=cmd_report)
     return parser
 
 

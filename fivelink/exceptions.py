@@ -54,3 +54,48 @@ class PathGeometryError(FivelinkError):
 
 class UsageError(FivelinkError):
     """The command line was not understood (unknown command, option or choice)."""
+
+
+class InfeasibleLoad(FivelinkError):
+    """No non-negative (and bounded) muscle forces balance the load about every hinge.
+
+    Attributes:
+        unbalanced: Hinge names whose moment cannot be balanced.
+        residual_nmm: Smallest reachable residual R f + tau per hinge [N·mm] (5,).
+    """
+
+    def __init__(self, posture: str, load_n: float, unbalanced, residual_nmm, removed=()) -> None:
+        self.posture = posture
+        self.unbalanced = tuple(unbalanced)
+        self.residual_nmm = residual_nmm
+        parts = ", ".join(
+            f"{j} ({r:+.3g} N·mm)" for j, r in unbalanced_items(unbalanced, residual_nmm)
+        )
+        total = float(sum(r * r for r in residual_nmm) ** 0.5)
+        without = f" without {', '.join(removed)}" if removed else ""
+        super().__init__(
+            f"no non-negative muscle forces{without} balance the {load_n:g} N load in '{posture}': "
+            f"unbalanced hinge(s) {parts}; the smallest residual any non-negative forces reach "
+            f"is |R f + tau| = {total:.4g} N·mm (non-negative least squares)"
+        )
+
+
+def unbalanced_items(unbalanced, residual_nmm):
+    from .spec import JOINT_NAMES
+
+    return [(j, float(residual_nmm[JOINT_NAMES.index(j)])) for j in unbalanced]
+
+
+class SolverFailed(FivelinkError):
+    """A backend did not converge, or its answer failed the checks.
+
+    Attributes:
+        solver: Backend name.
+        status: The backend's status, or what check failed.
+        problem: The problem it was given.
+    """
+
+    def __init__(self, solver: str, status: str, problem=None, hint: str = "") -> None:
+        self.solver, self.status, self.problem = solver, status, problem
+        where = f" on '{problem.posture}'" if problem is not None else ""
+        super().__init__(f"solver {solver}{where} failed: {status}{'. ' + hint if hint else ''}")

@@ -22,6 +22,7 @@ from .spec import (
     MP_AXIS_ORDERS,
     MUSCLE_NAMES,
     PCSA_SETS,
+    SURFACE_NAMES,
     Block,
     ControlPoint,
     Joint,
@@ -29,6 +30,7 @@ from .spec import (
     Load,
     Posture,
     Skeleton,
+    Surface,
     Tendon,
 )
 from .units import CM2, DEG, MM
@@ -212,7 +214,30 @@ def load_skeleton(
     for required in ("tip", "pulp", "p2_ulnar", "trapezium_distal_surface"):
         if required not in landmarks:
             raise DataFileError(path, f"missing key 'landmarks.{required}'")
+    surfaces = {}
+    st = root.table("surfaces")
+    first_distal = {"cmc": 2, "mp": 4, "ip": 5}
+    for sname, proximal in zip(
+        SURFACE_NAMES, ("trapezium", "metacarpal", "proximal_phalanx"), strict=True
+    ):
+        sf = st.table(sname)
+        if sf.str("proximal") != proximal:
+            raise sf.fail("proximal", f"the {sname} surface belongs to {proximal}")
+        centre = sf.str("centre", sorted(landmarks))
+        if landmarks[centre].body != proximal:
+            raise sf.fail(
+                "centre", f"landmark '{centre}' is on {landmarks[centre].body}, not {proximal}"
+            )
+        surfaces[sname] = Surface(
+            name=sname,
+            proximal=proximal,
+            centre=landmarks[centre].position,
+            normal=sf.vector("normal", unit=True),
+            first_distal_body=first_distal[sname],
+            source=sf.str("source"),
+        )
     return Skeleton(
+        surfaces=surfaces,
         name=root.str("name"),
         joints=tuple(joints),
         landmarks=landmarks,

@@ -84,6 +84,38 @@ class Landmark:
         object.__setattr__(self, "position", _frozen(self.position))
 
 
+#: Physical joints whose reactions are reported, proximal to distal, with their hinges.
+SURFACE_NAMES: tuple[str, ...] = ("cmc", "mp", "ip")
+SURFACE_HINGES: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {"cmc": ("cmc_fe", "cmc_aa"), "mp": ("mp_fe", "mp_aa"), "ip": ("ip_fe",)}
+)
+
+
+@dataclass(frozen=True)
+class Surface:
+    """The distal articular surface of a proximal bone: where a joint reaction is reported.
+
+    Attributes:
+        name: ``cmc``, ``mp`` or ``ip``.
+        proximal: The bone that carries the surface.
+        centre: Reference point of the reaction moment, reference posture [m].
+        normal: Unit vector along the proximal bone's long axis, pointing distally, in the
+            proximal bone frame (= trapezium frame at the reference posture).
+        first_distal_body: Index of the first body of the distal free body.
+    """
+
+    name: str
+    proximal: str
+    centre: np.ndarray
+    normal: np.ndarray
+    first_distal_body: int
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", _frozen(self.centre))
+        object.__setattr__(self, "normal", _frozen(self.normal))
+
+
 @dataclass(frozen=True)
 class Skeleton:
     """The five-hinge thumb: joints in chain order, landmarks, MP axis order."""
@@ -94,9 +126,11 @@ class Skeleton:
     mp_axis_order: str = "fe_proximal"
     description: str = ""
     path: str = ""
+    surfaces: Mapping[str, Surface] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "landmarks", MappingProxyType(dict(self.landmarks)))
+        object.__setattr__(self, "surfaces", MappingProxyType(dict(self.surfaces)))
 
     def joint(self, name: str) -> Joint:
         """The joint called ``name``."""

@@ -155,7 +155,9 @@ def test_posture_angle_unknown_joint(tmp_path):
 def test_load_direction_must_be_unit(tmp_path):
     postures = _copy(tmp_path, "postures")
     _edit(
-        postures / "wide-grasp.toml", "direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 2.0]"
+        postures / "wide-grasp.toml",
+        "direction = [-0.7071067811865476, 0.0, 0.7071067811865476]",
+        "direction = [-0.7071067811865476, 0.0, 1.0]",
     )
     with pytest.raises(DataFileError, match="'load.direction': direction must be a unit vector"):
         fl.load_posture("wide-grasp", postures)

@@ -1,0 +1,184 @@
+r"""The static optimization problem, separate from its solve.
+
+For a posture q and a load: muscle forces :math:`f \ge 0` [N] minimize
+:math:`\sum_i (f_i / A_i)^2` (A = PCSA) subject to :math:`R(q) f + \tau(q) = 0`, the moment
+equilibrium about the five hinge axes (the paper's eq. 5), optionally with
+:math:`f_i \le \sigma_{max} A_i`. A :class:`StressProblem` holds SI data; ``scaled()`` gives
+the same problem in mm, N and cm^2, the units the backends are handed (numbers of order 1-1000).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .exceptions import InvalidValue, UnknownName
+from .model import body_placements
+from .paths import PathModel, lengths_and_moment_arms, node_forces
+from .spec import JOINT_NAMES, PCSA_SETS, Posture
+from .statics import AppliedLoad, load_moments, place_load
+from .units import CM2, DEG, MM, N_MM, N_PER_CM2
+
+
+@dataclass(frozen=True)
+class ScaledQP:
+    """``min sum (x_i / a_i)^2  s.t.  R x = d, 0 <= x <= ub`` in N, mm, N·mm, cm^2."""
+
+    R: np.ndarray  # (5, m) [mm]
+    d: np.ndarray  # (5,) [N·mm], = -tau
+    a: np.ndarray  # (m,) [cm^2]
+    ub: np.ndarray  # (m,) [N], inf where unbounded
+
+
+@dataclass(frozen=True)
+class StressProblem:
+    """Everything a backend needs, and what the report needs to explain it.
+
+    Attributes:
+        muscles: Names of the muscles that may carry force (columns of ``R``).
+        R: Moment arms (5, m) [m].
+        tau: Load moments about the hinges (5,) [N·m].
+        pcsa: (m,) [m^2].
+        upper: Upper force bounds (m,) [N]; inf = none.
+        q: Posture [rad].
+        posture: Posture name.
+        load_n: Load magnitude [N].
+        applied: The load placed in the world.
+        pcsa_set: Which PCSA set.
+        removed: Muscles excluded (paralysed); they carry no force.
+        lengths: Tendon lengths (m,) [m].
+    """
+
+    muscles: tuple[str, ...]
+    R: np.ndarray
+    tau: np.ndarray
+    pcsa: np.ndarray
+    upper: np.ndarray
+    q: np.ndarray
+    posture: str
+    load_n: float
+    applied: AppliedLoad
+    pcsa_set: str
+    removed: tuple[str, ...] = ()
+    lengths: np.ndarray | None = None
+
+    def scaled(self) -> ScaledQP:
+        """The problem in the backends' units (mm, N, N·mm, cm^2)."""
+        return ScaledQP(R=self.R / MM, d=-self.tau / N_MM, a=self.pcsa / CM2, ub=self.upper.copy())
+
+    def objective(self, forces: np.ndarray) -> float:
+        """sum (f_i / A_i)^2 in (N/cm^2)^2."""
+        return float(np.sum((forces / (self.pcsa / CM2)) ** 2))
+
+    def residual(self, forces: np.ndarray) -> np.ndarray:
+        """Equilibrium residual R f + tau per hinge [N·mm]."""
+        sc = self.scaled()
+        return sc.R @ forces - sc.d
+
+    def to_dict(self) -> dict:
+        """A JSON-ready description (mm, N, N·mm, cm^2, deg)."""
+        return {
+            "posture": self.posture,
+            "load_N": self.load_n,
+            "angles_deg": {j: float(a / DEG) for j, a in zip(JOINT_NAMES, self.q, strict=True)},
+            "muscles": list(self.muscles),
+            "removed": list(self.removed),
+            "pcsa_set": self.pcsa_set,
+            "pcsa_cm2": (self.pcsa / CM2).tolist(),
+            "upper_N": [None if not np.isfinite(u) else float(u) for u in self.upper],
+            "moment_arms_mm": (self.R / MM).tolist(),
+            "load_moments_Nmm": (self.tau / N_MM).tolist(),
+        }
+
+    def save(self, path) -> None:
+        """Write ``to_dict()`` as JSON."""
+        with open(path, "w") as fh:
+            json.dump(self.to_dict(), fh, indent=2)
+
+
+def check_load(load_n: float) -> float:
+    """A load magnitude [N] must be finite and non-negative."""
+    try:
+        value = float(load_n)
+    except (TypeError, ValueError):
+        raise InvalidValue(f"load must be a number of newtons, got {load_n!r}") from None
+    if not np.isfinite(value) or value < 0:
+        raise InvalidValue(f"load must be a finite, non-negative number of newtons, got {load_n}")
+    return value
+
+
+def build_problem(
+    pm: PathModel,
+    posture: Posture,
+    *,
+    q: np.ndarray | None = None,
+    load_n: float = 10.0,
+    pcsa_set: str = PCSA_SETS[0],
+    sigma_max: float | None = None,
+    without: Sequence[str] = (),
+    allow_out_of_range: bool = False,
+) -> StressProblem:
+    """Build the stress-minimization problem at a posture.
+
+    Args:
+        pm: Compiled tendon paths.
+        posture: Gives the load (point, direction) and, unless ``q`` is given, the angles.
+        q: Angles [rad] overriding the posture's.
+        load_n: Load magnitude [N].
+        pcsa_set: One of ``PCSA_SETS``.
+        sigma_max: Optional maximum muscle stress [N/cm^2]: f_i <= sigma_max * PCSA_i.
+        without: Muscles that produce no force.
+        allow_out_of_range: Accept angles outside the joint ranges.
+    """
+    if pcsa_set not in PCSA_SETS:
+        raise UnknownName("PCSA set", pcsa_set, PCSA_SETS)
+    if posture.load is None:
+        raise InvalidValue(f"posture '{posture.name}' has no [load] table")
+    load_n = check_load(load_n)
+    for name in without:
+        if name not in pm.names:
+            raise UnknownName("muscle", name, pm.names)
+    q = posture.q if q is None else np.asarray(q, dtype=float)
+    lengths, arms = lengths_and_moment_arms(pm, q, allow_out_of_range=allow_out_of_range)
+    placements = body_placements(pm.thumb, q)
+    applied = place_load(pm.thumb, posture.load, load_n, placements)
+    tau = load_moments(pm.thumb, applied, placements)
+    keep = [i for i, n in enumerate(pm.names) if n not in set(without)]
+    pcsa = np.array([pm.tendons[i].pcsa[pcsa_set] for i in keep])
+    if sigma_max is None:
+        upper = np.full(len(keep), np.inf)
+    else:
+        if not np.isfinite(sigma_max) or sigma_max <= 0:
+            raise InvalidValue(f"sigma_max must be a positive number of N/cm^2, got {sigma_max}")
+        upper = sigma_max * N_PER_CM2 * pcsa
+    return StressProblem(
+        muscles=tuple(pm.names[i] for i in keep),
+        R=arms[keep].T.copy(),
+        tau=tau,
+        pcsa=pcsa,
+        upper=upper,
+        q=q,
+        posture=posture.name,
+        load_n=load_n,
+        applied=applied,
+        pcsa_set=pcsa_set,
+        removed=tuple(n for n in pm.names if n in set(without)),
+        lengths=lengths[keep],
+    )
+
+
+def tendon_node_forces(pm: PathModel, problem: StressProblem, forces: np.ndarray):
+    """(body, point, force) triples [m, N] of every tendon node at the solution."""
+    per_tendon = node_forces(pm, problem.q)
+    out = []
+    for name, tension in zip(problem.muscles, forces, strict=True):
+        nf = per_tendon[pm.names.index(name)]
+        for k, p, f in zip(nf.body, nf.points, nf.forces, strict=True):
+            out.append((int(k), p, tension * f))
+    return out
+
+
+__all__ = ["ScaledQP", "StressProblem", "build_problem", "check_load", "tendon_node_forces"]

@@ -1,0 +1,110 @@
+"""The solution of a stress problem, which checks itself before anyone sees it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .exceptions import SolverFailed
+from .problem import StressProblem
+from .units import CM2
+
+#: A muscle carrying more than this force [N] is reported active.
+ACTIVE_N = 1e-6
+#: Largest equilibrium residual allowed per hinge [N·mm] (for sums of moments up to
+#: 1000 N·mm; proportionally more for larger ones).
+RESIDUAL_TOL_NMM = 1e-9
+#: Relative tolerance of the KKT checks.
+KKT_TOL = 1e-8
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Muscle forces at the optimum and how they were found.
+
+    Attributes:
+        problem: The problem solved.
+        forces: Muscle forces [N], problem column order.
+        solver: Backend name.
+        status: Backend status.
+        solve_time: Backend wall time [s] (without refinement).
+        backend_forces: The backend's own answer [N], before the active-set refinement.
+        lam: Equilibrium multipliers (5,), scaled units.
+        mu: Lower-bound multipliers (m,), scaled units.
+        nu: Upper-bound multipliers (m,), scaled units.
+        refine_iterations: Active-set iterations.
+    """
+
+    problem: StressProblem
+    forces: np.ndarray
+    solver: str
+    status: str
+    solve_time: float
+    backend_forces: np.ndarray
+    lam: np.ndarray
+    mu: np.ndarray
+    nu: np.ndarray
+    refine_iterations: int
+
+    @property
+    def stress(self) -> np.ndarray:
+        """Muscle stress f / PCSA [N/cm^2]."""
+        return self.forces / (self.problem.pcsa / CM2)
+
+    @property
+    def active(self) -> np.ndarray:
+        """Muscles carrying more than ``ACTIVE_N``."""
+        return self.forces > ACTIVE_N
+
+    @property
+    def objective(self) -> float:
+        """sum of squared stress [(N/cm^2)^2]."""
+        return self.problem.objective(self.forces)
+
+    def residual(self) -> np.ndarray:
+        """R f + tau per hinge [N·mm]."""
+        return self.problem.residual(self.forces)
+
+    def kkt_residuals(self) -> dict[str, float]:
+        """Stationarity, dual feasibility, complementarity and bound violations (scaled)."""
+        sc = self.problem.scaled()
+        w = 1.0 / sc.a**2
+        grad = 2.0 * w * self.forces
+        stationarity = grad - sc.R.T @ self.lam - self.mu + self.nu
+        finite = np.isfinite(sc.ub)
+        ub = np.where(finite, sc.ub, np.inf)
+        gap = np.where(finite, np.where(finite, sc.ub, 0.0) - self.forces, 0.0)
+        scale = max(float(np.max(np.abs(grad))), 1e-300)
+        return {
+            "stationarity": float(np.max(np.abs(stationarity)) / scale),
+            "dual_feasibility": float(max(0.0, -min(self.mu.min(), self.nu.min())) / scale),
+            "complementarity": float(
+                np.max(np.abs(self.mu * self.forces) + np.abs(self.nu * gap))
+                / (scale * max(1.0, float(np.max(self.forces))))
+            ),
+            "lower_bound": float(max(0.0, -self.forces.min())),
+            "upper_bound": float(max(0.0, float(np.max(self.forces - ub)))),
+        }
+
+    def check(self) -> None:
+        """Raise :class:`SolverFailed` unless equilibrium, bounds and KKT all hold."""
+        res = np.abs(self.residual())
+        sc = self.problem.scaled()
+        # the tolerance grows with the size of the moments summed (round-off), above 1000 N·mm
+        moments = float(np.max(np.abs(sc.R) @ np.abs(self.forces) + np.abs(sc.d)))
+        tol = RESIDUAL_TOL_NMM * max(1.0, moments / 1e3)
+        if not np.all(np.isfinite(self.forces)):
+            raise SolverFailed(self.solver, "non-finite forces", self.problem)
+        if np.max(res) > tol:
+            raise SolverFailed(
+                self.solver,
+                f"equilibrium residual {np.max(res):.3g} N·mm exceeds {tol:.3g} N·mm",
+                self.problem,
+            )
+        for name, value in self.kkt_residuals().items():
+            limit = 0.0 if name in ("lower_bound", "upper_bound") else KKT_TOL
+            if value > limit:
+                raise SolverFailed(
+                    self.solver, f"KKT check '{name}' = {value:.3g} (limit {limit:g})", self.problem
+                )

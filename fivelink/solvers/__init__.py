@@ -1,0 +1,136 @@
+"""Backends for the stress problem and the one entry point, :func:`solve`.
+
+Every backend's answer is refined on its active set (``activeset.refine``) and checked
+(``Solution.check``); a backend that did not converge, or an answer that fails a check, raises
+:class:`~fivelink.exceptions.SolverFailed`. Loads that no non-negative forces can balance are
+detected first by non-negative least squares and raise
+:class:`~fivelink.exceptions.InfeasibleLoad`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..activeset import refine
+from ..exceptions import InfeasibleLoad, SolverFailed, UnknownName
+from ..problem import ScaledQP, StressProblem
+from ..solution import Solution
+from ..spec import JOINT_NAMES
+
+#: Backends in order of preference; the first is the default.
+SOLVERS: tuple[str, ...] = ("osqp", "clarabel", "ipopt")
+#: NNLS residual below which a load counts as balanced [N·mm], relative to max(1, |d|/1000).
+FEASIBILITY_TOL_NMM = 1e-7
+
+
+def _backend(name: str):
+    if name == "osqp":
+        from .cvxpy_ import solve_osqp
+
+        return solve_osqp
+    if name == "clarabel":
+        from .cvxpy_ import solve_clarabel
+
+        return solve_clarabel
+    if name == "ipopt":
+        from .casadi_ import solve_ipopt
+
+        return solve_ipopt
+    raise UnknownName("solver", name, SOLVERS)
+
+
+def closest_balance(qp: ScaledQP) -> tuple[np.ndarray, np.ndarray]:
+    """Bounded non-negative least squares: the forces [N] that come closest to balancing the
+    load, and the residual R x - d [N·mm] they leave."""
+    from scipy.optimize import lsq_linear, nnls
+
+    if np.all(~np.isfinite(qp.ub)):
+        x, _ = nnls(qp.R, qp.d, maxiter=50 * qp.R.shape[1])
+    else:
+        ub = np.where(np.isfinite(qp.ub), qp.ub, np.inf)
+        x = lsq_linear(qp.R, qp.d, bounds=(np.zeros_like(ub), ub), tol=1e-14, method="bvls").x
+    return x, qp.R @ x - qp.d
+
+
+def check_feasible(problem: StressProblem) -> None:
+    """Raise :class:`InfeasibleLoad` if no admissible forces balance the load."""
+    qp = problem.scaled()
+    _, resid = closest_balance(qp)
+    tol = FEASIBILITY_TOL_NMM * max(1.0, float(np.max(np.abs(qp.d))) / 1e3)
+    bad = np.abs(resid) > tol
+    if bad.any():
+        raise InfeasibleLoad(
+            problem.posture,
+            problem.load_n,
+            [JOINT_NAMES[j] for j in np.flatnonzero(bad)],
+            resid,
+            problem.removed,
+        )
+
+
+def independent_rows(qp: ScaledQP) -> ScaledQP:
+    """The same QP with linearly dependent equilibrium rows dropped (e.g. a hinge that no
+    remaining muscle crosses and that the load does not load): backends such as IPOPT
+    refuse redundant equality constraints. Feasibility was checked before."""
+    from scipy.linalg import qr
+
+    _, r, perm = qr(qp.R.T, pivoting=True, mode="economic")
+    diag = np.abs(np.diag(r)) if r.size else np.zeros(0)
+    rank = int(np.sum(diag > 1e-10 * max(1.0, diag.max() if diag.size else 1.0)))
+    rows = np.sort(perm[:rank])
+    return ScaledQP(R=qp.R[rows], d=qp.d[rows], a=qp.a, ub=qp.ub)
+
+
+def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
+    """Solve, refine and check.
+
+    Args:
+        problem: From :func:`~fivelink.problem.build_problem`.
+        solver: One of ``SOLVERS``.
+
+    Raises:
+        UnknownName: unknown solver.
+        InfeasibleLoad: no admissible forces balance the load.
+        SolverFailed: the backend did not converge or its answer fails the checks.
+    """
+    backend = _backend(solver)
+    check_feasible(problem)
+    qp = problem.scaled()
+    reduced = independent_rows(qp)
+    if np.max(np.abs(qp.d)) == 0.0:
+        x0, status, elapsed = np.zeros(len(qp.a)), "zero load", 0.0
+    elif reduced.R.shape[0] >= len(qp.a):
+        # as many independent equations as muscles: the forces are determined, nothing to optimize
+        x0, status, elapsed = (
+            np.linalg.lstsq(reduced.R, reduced.d, rcond=None)[0],
+            "determined",
+            0.0,
+        )
+    else:
+        start = time.perf_counter()
+        x0, status = backend(reduced)
+        elapsed = time.perf_counter() - start
+    w = 1.0 / qp.a**2
+    result = refine(qp.R, qp.d, w, qp.ub, x0)
+    if not result.converged:
+        raise SolverFailed(
+            solver,
+            f"active-set refinement did not converge after {result.iterations} iterations (backend status '{status}')",
+            problem,
+        )
+    solution = Solution(
+        problem=problem,
+        forces=result.x,
+        solver=solver,
+        status=status,
+        solve_time=elapsed,
+        backend_forces=np.asarray(x0, dtype=float),
+        lam=result.lam,
+        mu=result.mu,
+        nu=result.nu,
+        refine_iterations=result.iterations,
+    )
+    solution.check()
+    return solution

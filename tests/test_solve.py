@@ -1,0 +1,215 @@
+"""The stress-minimizing optimization: a hand-solved case, KKT, solver agreement, linearity,
+infeasible loads and force bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fivelink as fl
+from fivelink.exceptions import InfeasibleLoad, InvalidValue, UnknownName
+from fivelink.problem import StressProblem, build_problem
+from fivelink.solvers import SOLVERS, closest_balance, solve
+from fivelink.spec import Load
+from fivelink.statics import AppliedLoad
+from fivelink.units import CM2, DEG, MM, N_MM
+
+from .conftest import postures_in_range
+
+SKEL = fl.load_skeleton()
+PM = fl.compile_paths(fl.build_thumb_model(SKEL), fl.load_tendons())
+POSTURES = {n: fl.load_posture(n) for n in fl.available("postures")}
+
+
+def _hand_problem(r1, r2, a1, a2, moment_nmm):
+    """Two muscles about one hinge (cmc_fe); the other rows are 0 = 0."""
+    R = np.zeros((5, 2))  # noqa: N806
+    R[0] = [r1 * MM, r2 * MM]
+    tau = np.zeros(5)
+    tau[0] = -moment_nmm * N_MM
+    return StressProblem(
+        muscles=("M1", "M2"),
+        R=R,
+        tau=tau,
+        pcsa=np.array([a1, a2]) * CM2,
+        upper=np.full(2, np.inf),
+        q=np.zeros(5),
+        posture="hand",
+        load_n=1.0,
+        applied=AppliedLoad(5, np.zeros(3), np.zeros(3)),
+        pcsa_set="jacobson-lieber",
+    )
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_two_muscles_one_hinge_solved_by_hand(solver):
+    # min (f1/a1)^2 + (f2/a2)^2  s.t.  r1 f1 + r2 f2 = M   =>   f_i = M r_i a_i^2 / sum r_j^2 a_j^2
+    r1, r2, a1, a2, m = 8.0, 5.0, 2.0, 1.0, 300.0
+    expected = m * np.array([r1 * a1**2, r2 * a2**2]) / (r1**2 * a1**2 + r2**2 * a2**2)
+    sol = solve(_hand_problem(r1, r2, a1, a2, m), solver)
+    np.testing.assert_allclose(sol.forces, expected, rtol=1e-12)
+    # an antagonist (negative moment arm) stays silent
+    sol = solve(_hand_problem(r1, -r2, a1, a2, m), solver)
+    np.testing.assert_allclose(sol.forces, [m / r1, 0.0], rtol=1e-12, atol=1e-12)
+    assert sol.mu[1] > 0  # its bound is active with a positive multiplier
+
+
+@pytest.mark.parametrize("name", sorted(POSTURES))
+def test_postures_solve_and_solvers_agree(name):
+    problem = build_problem(PM, POSTURES[name], load_n=10.0)
+    forces = {s: solve(problem, s).forces for s in SOLVERS}
+    for s in SOLVERS[1:]:
+        np.testing.assert_allclose(forces[s], forces[SOLVERS[0]], atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("name", sorted(POSTURES))
+def test_kkt_and_objective(name):
+    problem = build_problem(PM, POSTURES[name], load_n=10.0)
+    sol = solve(problem)
+    assert np.max(np.abs(sol.residual())) <= 1e-9
+    assert np.all(sol.forces >= 0)
+    kkt = sol.kkt_residuals()
+    assert kkt["stationarity"] < 1e-9 and kkt["complementarity"] < 1e-9
+    assert np.all(sol.mu >= 0) and np.all(sol.mu[sol.active] == 0)
+    assert sol.objective == pytest.approx(float(np.sum(sol.stress**2)), rel=1e-12)
+    # optimality: no feasible direction in the null space of R lowers the objective
+    sc = problem.scaled()
+    w = 1.0 / sc.a**2
+    act = sol.active
+    null = np.linalg.svd(sc.R[:, act])[2][np.linalg.matrix_rank(sc.R[:, act]) :]
+    grad = 2 * w[act] * sol.forces[act]
+    assert np.all(np.abs(null @ grad) < 1e-9 * np.abs(grad).max())
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    q=postures_in_range(SKEL),
+    direction=st.tuples(*(st.floats(-1, 1) for _ in range(3))).filter(
+        lambda v: np.linalg.norm(v) > 0.2
+    ),
+    point=st.sampled_from(["tip", "pulp", "p2_ulnar"]),
+)
+def test_solvers_agree_on_random_postures_and_loads(q, direction, point):
+    """Where a physiological solution exists (stress <= 200 N/cm^2, several times the
+    largest stress human muscle develops), all backends give the same forces. Random loads
+    also reach postures where the optimum asks for tens of kN (the load's moment lies almost
+    outside the cone of the muscles' moment arms); the cap keeps those out, and whether a
+    capped solution exists is decided by bounded least squares, not by a solver."""
+    d = np.array(direction) / np.linalg.norm(direction)
+    posture = fl.spec.Posture(
+        name="random",
+        angles=dict(zip(fl.JOINT_NAMES, q, strict=True)),
+        angles_source="test",
+        load=Load("distal_phalanx", SKEL.landmarks[point].position, d),
+    )
+    problem = build_problem(PM, posture, load_n=10.0, sigma_max=200.0)
+    _, resid = closest_balance(problem.scaled())
+    if np.abs(resid).max() > 1e-7:
+        with pytest.raises(InfeasibleLoad):
+            solve(problem, "osqp")
+        return
+    ref = solve(problem, "osqp").forces
+    assert np.all(ref <= 200.0 * problem.pcsa / CM2 * (1 + 1e-9))
+    for s in SOLVERS[1:]:
+        np.testing.assert_allclose(solve(problem, s).forces, ref, atol=1e-6, rtol=0)
+
+
+def test_load_linearity():
+    for posture in POSTURES.values():
+        one = solve(build_problem(PM, posture, load_n=10.0))
+        two = solve(build_problem(PM, posture, load_n=20.0))
+        np.testing.assert_allclose(two.forces, 2 * one.forces, rtol=1e-9, atol=1e-9)
+
+
+def test_zero_load_needs_no_force():
+    sol = solve(build_problem(PM, POSTURES["key-pinch"], load_n=0.0))
+    assert np.all(sol.forces == 0.0)
+
+
+def test_infeasible_load_names_the_hinges_and_the_residual():
+    q = fl.q_from_angles(SKEL, {"cmc_fe": 0}, base=POSTURES["wide-grasp"].angles, degrees=True)
+    problem = build_problem(PM, POSTURES["wide-grasp"], q=q)
+    with pytest.raises(
+        InfeasibleLoad, match=r"unbalanced hinge\(s\) cmc_fe .*non-negative least squares"
+    ) as err:
+        solve(problem)
+    _, resid = closest_balance(problem.scaled())
+    assert np.linalg.norm(resid) > 1.0  # N·mm: far from balanced
+    assert np.allclose(err.value.residual_nmm, resid)
+
+
+def test_removing_all_flexors_cannot_hold_key_pinch():
+    problem = build_problem(
+        PM, POSTURES["key-pinch"], without=("FPL", "FPB", "OPP", "ADP", "APB", "FDI")
+    )
+    with pytest.raises(InfeasibleLoad, match="without FPL, FPB, OPP, ADP, APB, FDI"):
+        solve(problem)
+
+
+def test_stress_bound():
+    free = solve(build_problem(PM, POSTURES["key-pinch"]))
+    # FPL alone balances the IP, so the cap must leave it its stress; it binds the muscle
+    # with the highest stress (OPP)
+    fpl = free.stress[free.problem.muscles.index("FPL")]
+    assert free.stress.max() > fpl
+    cap = 0.5 * (fpl + free.stress.max())
+    bounded = solve(build_problem(PM, POSTURES["key-pinch"], sigma_max=cap))
+    assert bounded.stress.max() <= cap * (1 + 1e-12)
+    assert bounded.objective >= free.objective
+    for s in SOLVERS[1:]:
+        other = solve(bounded.problem, s)
+        np.testing.assert_allclose(other.forces, bounded.forces, atol=1e-6)
+    with pytest.raises(InfeasibleLoad):
+        solve(build_problem(PM, POSTURES["key-pinch"], sigma_max=0.05 * free.stress.max()))
+
+
+def test_bad_problem_input():
+    with pytest.raises(InvalidValue, match="non-negative number of newtons"):
+        build_problem(PM, POSTURES["key-pinch"], load_n=-1.0)
+    with pytest.raises(InvalidValue, match="non-negative number of newtons"):
+        build_problem(PM, POSTURES["key-pinch"], load_n=float("nan"))
+    with pytest.raises(
+        UnknownName, match="Unknown solver 'gurobi'. Available: clarabel, ipopt, osqp"
+    ):
+        solve(build_problem(PM, POSTURES["key-pinch"]), "gurobi")
+    with pytest.raises(UnknownName, match="Unknown muscle 'EIP'"):
+        build_problem(PM, POSTURES["key-pinch"], without=("EIP",))
+
+
+def test_problem_is_inspectable_and_saved(tmp_path):
+    problem = build_problem(PM, POSTURES["tip-pinch"])
+    path = tmp_path / "p.json"
+    problem.save(path)
+    import json
+
+    doc = json.loads(path.read_text())
+    assert doc["posture"] == "tip-pinch" and len(doc["moment_arms_mm"]) == 5
+    assert doc["angles_deg"]["ip_fe"] == pytest.approx(POSTURES["tip-pinch"].angles["ip_fe"] / DEG)
+
+
+def test_solvers_agree_on_200_feasible_random_cases():
+    """Seeded: draw postures, load points and directions until 200 cases have a
+    physiological solution (stress <= 200 N/cm^2); every backend agrees on each."""
+    rng = np.random.default_rng(2026)
+    points = ["tip", "pulp", "p2_ulnar"]
+    solved = 0
+    while solved < 200:
+        q = rng.uniform(SKEL.lower, SKEL.upper)
+        d = rng.normal(size=3)
+        posture = fl.spec.Posture(
+            name="random",
+            angles=dict(zip(fl.JOINT_NAMES, q, strict=True)),
+            angles_source="test",
+            load=Load(
+                "distal_phalanx", SKEL.landmarks[points[solved % 3]].position, d / np.linalg.norm(d)
+            ),
+        )
+        problem = build_problem(PM, posture, load_n=10.0, sigma_max=200.0)
+        if np.abs(closest_balance(problem.scaled())[1]).max() > 1e-7:
+            continue
+        ref = solve(problem, "osqp").forces
+        for s in SOLVERS[1:]:
+            np.testing.assert_allclose(solve(problem, s).forces, ref, atol=1e-6, rtol=0)
+        solved += 1
