@@ -19,4 +19,4 @@ test: $(BIN)/fivelink
 	$(BIN)/python -m pytest -q
 
 bench: $(BIN)/fivelink
-	$(BIN)/python benchmarks/bench_moment_arms.py
+	$(BIN)/python benchmarks/bench_solve.py

@@ -123,3 +123,92 @@ def test_cli_import_is_light():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+SOLVE_KEYS = {
+    "posture",
+    "load_N",
+    "angles_deg",
+    "solver",
+    "muscles",
+    "moment_arms_mm",
+    "load_moments_Nmm",
+    "residual_Nmm",
+    "reactions",
+}
+
+
+def test_solve_json_schema(capsys):
+    code, out, _ = run(capsys, "solve", "tip-pinch", "--load", "12.5", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert SOLVE_KEYS <= set(doc)
+    assert doc["posture"] == "tip-pinch" and doc["load_N"] == 12.5 and doc["solver"] == "osqp"
+    assert set(doc["muscles"]) == set(MUSCLE_NAMES)
+    for m in doc["muscles"].values():
+        assert {"force_N", "stress_N_per_cm2", "pcsa_cm2"} <= set(m)
+        assert m["stress_N_per_cm2"] == pytest.approx(m["force_N"] / m["pcsa_cm2"])
+    assert set(doc["load_moments_Nmm"]) == set(JOINT_NAMES)
+    assert max(abs(v) for v in doc["residual_Nmm"].values()) <= 1e-9
+    assert set(doc["reactions"]) == {"cmc", "mp", "ip"}
+    for r in doc["reactions"].values():
+        assert {"force_N", "moment_Nmm", "frame", "compression_N", "shear_N"} <= set(r)
+        assert len(r["force_N"]) == 3 and len(r["moment_Nmm"]) == 3
+
+
+def test_solve_text_and_csv(capsys):
+    code, out, _ = run(capsys, "solve", "key-pinch", "--solver", "ipopt")
+    assert code == 0
+    for header in ("force [N]", "stress [N/cm^2]", "compression [N]", "shear [N]", "|M| [N·mm]"):
+        assert header in out
+    assert "solver: ipopt" in out
+    code, out, _ = run(capsys, "solve", "key-pinch", "--csv")
+    assert code == 0 and out.splitlines()[0] == "section,name,quantity,value,unit"
+
+
+def test_solvers_agree_through_the_cli(capsys):
+    forces = {}
+    for s in ("osqp", "clarabel", "ipopt"):
+        _, out, _ = run(capsys, "solve", "screwdriver", "--solver", s, "--json")
+        forces[s] = [m["force_N"] for m in json.loads(out)["muscles"].values()]
+    for s in ("clarabel", "ipopt"):
+        assert forces[s] == pytest.approx(forces["osqp"], abs=1e-6)
+
+
+def test_report_tables(capsys):
+    code, out, _ = run(capsys, "report", "--load", "10")
+    assert code == 0
+    for title in (
+        "Table 1  Muscle forces [N]",
+        "Table 2  Joint force |F| [N]",
+        "Table 3  Joint moment |M| [N·mm]",
+    ):
+        assert title in out
+    for posture in ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp"):
+        assert f"{posture} [N]" in out
+    assert "Trapezium (CMC reaction)" in out and "Proximal phalanx (IP reaction)" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["solve", "key-pinch", "--solver", "gurobi"], "invalid choice: 'gurobi'"),
+        (["solve", "key-pinch", "--load", "-5"], "non-negative number of newtons, got -5"),
+        (["solve", "key-pinch", "--load", "nan"], "non-negative number of newtons, got nan"),
+        (["solve", "key-pinch", "--load", "ten"], "'ten' is not a number of newtons"),
+        (
+            ["solve", "key-pinch", "--angles", "mp_aa=40"],
+            "mp_aa=40 deg is outside its range [-15, 15]",
+        ),
+        (["solve", "key-pinch", "--without", "EIP"], "Unknown muscle 'EIP'. Available: ADP"),
+        (
+            ["solve", "wide-grasp", "--angles", "cmc_fe=0"],
+            "no non-negative muscle forces balance the 10 N load",
+        ),
+        (["report", "--load", "inf"], "non-negative number of newtons, got inf"),
+    ],
+)
+def test_solve_bad_input(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
