@@ -20,3 +20,12 @@ test: $(BIN)/fivelink
 
 bench: $(BIN)/fivelink
 	$(BIN)/python benchmarks/bench_solve.py
+
+# Regenerate the README's screenshots (needs Chromium: apt-get install chromium).
+.PHONY: screenshots
+screenshots: $(BIN)/fivelink
+	mkdir -p docs/screenshots
+	for p in key-pinch screwdriver tip-pinch wide-grasp; do \
+	  $(BIN)/fivelink view $$p --html docs/screenshots/$$p.html --png docs/screenshots/$$p.png; \
+	done
+	rm -f docs/screenshots/*.html

@@ -31,6 +31,14 @@ _LAZY = {
     "MUSCLE_NAMES": "spec",
     "PCSA_SETS": "spec",
     "FivelinkError": "exceptions",
+    "build_problem": "problem",
+    "solve": "solvers",
+    "SOLVERS": "solvers",
+    "joint_reactions": "reactions",
+    "run_posture": "report",
+    "run_report": "report",
+    "build_scene": "scene",
+    "view": "viz",
 }
 
 __all__ = sorted([*_LAZY, "__version__"])

@@ -294,6 +294,68 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_view(args) -> int:
+    from .report import run_posture
+    from .scene import build_scene
+
+    skeleton = _skeleton(args)
+    load = parse_load(args.load)
+    _name, posture, q = _posture_q(args, skeleton)
+    if posture is None:
+        raise InvalidValue(
+            "view needs a posture (it gives the load); --angles only overrides its angles"
+        )
+    pm = _paths(args, skeleton)
+    res = run_posture(
+        pm,
+        posture,
+        q=q,
+        load_n=load,
+        solver=args.solver,
+        pcsa_set=args.pcsa_set,
+        sigma_max=args.sigma_max,
+        without=parse_without(args.without, pm.names),
+        allow_out_of_range=args.allow_out_of_range,
+    )
+    scene = build_scene(pm, res)
+    from . import viz
+
+    scales = (
+        f"force arrows 1 mm = {scene.force_scale_n_per_mm:g} N, moment arrows 1 mm = "
+        f"{scene.moment_scale_nmm_per_mm:g} N·mm, load 1 mm = {scene.load_scale_n_per_mm:g} N"
+    )
+    if args.html or args.png:
+        import tempfile
+        from pathlib import Path
+
+        html_path = Path(args.html) if args.html else Path(tempfile.mkdtemp()) / "scene.html"
+        viz.write_html(scene, html_path)
+        if args.html:
+            print(f"wrote {html_path} ({scales})")
+        if args.png:
+            from .browser import screenshot
+
+            print(f"wrote {screenshot(html_path, args.png)}")
+        return 0
+    vis = viz.show(scene)
+    print(f"meshcat: {vis.url()}   ({scales})")
+    if not args.no_browser:
+        import webbrowser
+
+        webbrowser.open(vis.url())
+    import time
+
+    try:
+        if args.seconds is None:
+            print("serving; press Ctrl-C to stop")
+            while True:
+                time.sleep(3600)
+        time.sleep(args.seconds)
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="fivelink",
@@ -325,6 +387,25 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data_options(p)
     _add_solve_options(p)
     p.set_defaults(func=cmd_report)
+    p = sub.add_parser(
+        "view", help="3D scene: bones, axes, tendons, load and joint reactions (meshcat)"
+    )
+    _add_data_options(p)
+    _add_posture_options(p, required=True)
+    _add_solve_options(p)
+    p.add_argument(
+        "--html", default=None, metavar="FILE", help="write a self-contained page (no server)"
+    )
+    p.add_argument(
+        "--png", default=None, metavar="FILE", help="render a screenshot with headless Chromium"
+    )
+    p.add_argument(
+        "--no-browser", action="store_true", help="do not open a browser on the live viewer"
+    )
+    p.add_argument(
+        "--seconds", type=float, default=None, help="serve the live viewer this long, then exit"
+    )
+    p.set_defaults(func=cmd_view)
     return parser
 
 

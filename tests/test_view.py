@@ -1,0 +1,166 @@
+"""The 3D view: arrow geometry, scene structure, and the standalone page in a real browser."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fivelink as fl
+from fivelink.arrows import apex, make_arrow, nice_scale, rotation_y_to
+from fivelink.report import run_posture
+from fivelink.scene import (
+    FORCE_COLOUR,
+    LOAD_COLOUR,
+    MOMENT_COLOUR,
+    ArrowItem,
+    Polyline,
+    build_scene,
+)
+from fivelink.spec import JOINT_NAMES, MUSCLE_NAMES
+from fivelink.units import MM, N_MM
+
+PM = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
+vec3 = st.tuples(*(st.floats(-100, 100, allow_nan=False) for _ in range(3))).map(np.array)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    start=vec3,
+    vector=vec3.filter(lambda v: np.linalg.norm(v) > 1e-3),
+    scale=st.floats(1e-4, 10),
+    double=st.booleans(),
+)
+def test_arrow_tip_is_start_plus_scaled_vector(start, vector, scale, double):
+    a = make_arrow(start, vector, scale, double=double)
+    np.testing.assert_allclose(a.tip, start + scale * vector, atol=1e-9, rtol=0)
+    # the (first) head's apex is the tip; the shaft starts at the start
+    np.testing.assert_allclose(apex(a.heads[0]), a.tip, atol=1e-9 * max(1.0, np.abs(a.tip).max()))
+    base = (a.shaft.transform @ np.array([0.0, -a.shaft.height / 2, 0.0, 1.0]))[:3]
+    np.testing.assert_allclose(
+        base, start, atol=1e-9 * max(1.0, np.abs(start).max(), np.abs(a.tip).max())
+    )
+    assert len(a.heads) == (2 if double else 1)
+    np.testing.assert_allclose(a.direction, vector / np.linalg.norm(vector), atol=1e-9)
+
+
+def test_rotation_y_to_and_zero_arrow():
+    for d in (np.array([0, 1.0, 0]), np.array([0, -1.0, 0]), np.array([1.0, 2.0, -3.0])):
+        r = rotation_y_to(d)
+        np.testing.assert_allclose(r @ [0, 1, 0], d / np.linalg.norm(d), atol=1e-12)
+        np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
+    assert make_arrow(np.zeros(3), np.zeros(3), 1.0) is None
+    assert nice_scale(71.4, 35.0) == 2.5 and nice_scale(0.9, 35.0) == 0.05
+
+
+@pytest.fixture(scope="module", params=["key-pinch", "wide-grasp"])
+def result(request):
+    return run_posture(PM, fl.load_posture(request.param))
+
+
+def test_scene_paths_and_reaction_directions(result):
+    scene = build_scene(PM, result)
+    expected = (
+        [
+            f"fivelink/bones/{b}"
+            for b in ("trapezium", "metacarpal", "proximal_phalanx", "distal_phalanx")
+        ]
+        + [f"fivelink/axes/{j}" for j in JOINT_NAMES]
+        + [f"fivelink/tendons/{m}" for m in MUSCLE_NAMES]
+        + ["fivelink/load"]
+        + [f"fivelink/reactions/{s}/{k}" for s in ("cmc", "mp", "ip") for k in ("force", "moment")]
+    )
+    assert set(expected) <= set(scene.items)
+    for s, r in result.reactions.items():
+        force = scene.items[f"fivelink/reactions/{s}/force"]
+        moment = scene.items[f"fivelink/reactions/{s}/moment"]
+        assert (
+            isinstance(force, ArrowItem)
+            and len(force.arrow.heads) == 1
+            and len(moment.arrow.heads) == 2
+        )
+        np.testing.assert_allclose(force.arrow.start, r.centre, atol=1e-12)
+        np.testing.assert_allclose(
+            force.arrow.direction, r.force / np.linalg.norm(r.force), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            moment.arrow.direction, r.moment / np.linalg.norm(r.moment), atol=1e-12
+        )
+        # lengths proportional to magnitude with the stated scale
+        length = np.linalg.norm(force.arrow.tip - force.arrow.start) / MM
+        assert length == pytest.approx(
+            np.linalg.norm(r.force) / scene.force_scale_n_per_mm, rel=1e-12
+        )
+        mlen = np.linalg.norm(moment.arrow.tip - moment.arrow.start) / MM
+        assert mlen == pytest.approx(
+            np.linalg.norm(r.moment) / N_MM / scene.moment_scale_nmm_per_mm, rel=1e-12
+        )
+    load = scene.items["fivelink/load"]
+    np.testing.assert_allclose(load.arrow.tip, result.solution.problem.applied.point, atol=1e-12)
+    # tendon paths follow their arcs: more points than control points, inactive ones dim
+    for m in MUSCLE_NAMES:
+        line = scene.items[f"fivelink/tendons/{m}"]
+        assert isinstance(line, Polyline)
+        i = result.solution.problem.muscles.index(m)
+        assert (line.opacity < 1.0) == (result.solution.forces[i] <= 1e-6)
+    assert len(scene.items["fivelink/tendons/FPL"].points) > 20
+
+
+def test_scene_commands_carry_the_paths(result):
+    from fivelink.viz import scene_commands
+
+    paths = {c.path.lower() for c in scene_commands(build_scene(PM, result))}
+    for p in (
+        "/meshcat/fivelink/reactions/cmc/force/shaft",
+        "/meshcat/fivelink/reactions/ip/moment/head1",
+        "/meshcat/fivelink/axes/mp_aa",
+        "/meshcat/fivelink/tendons/EPL",
+        "/meshcat/fivelink/load/head0",
+    ):
+        assert p in paths
+
+
+def _count(img, colour, tol=40):
+    target = np.array([(colour >> 16) & 255, (colour >> 8) & 255, colour & 255])
+    return int(np.sum(np.all(np.abs(img[..., :3].astype(int) - target) <= tol, axis=-1)))
+
+
+def test_standalone_page_in_headless_chromium(tmp_path, capsys):
+    from fivelink.browser import find_chromium
+    from fivelink.cli import main
+
+    if find_chromium() is None:
+        if os.environ.get("CI"):
+            pytest.fail("CI must install Chromium (see .ci/run)")
+        pytest.skip("no Chromium on this machine")
+    html, png = tmp_path / "out.html", tmp_path / "out.png"
+    assert main(["view", "key-pinch", "--html", str(html), "--png", str(png)]) == 0
+    page = html.read_text()
+    assert (
+        "MeshCat.Viewer" in page and "http://" not in page.split("<script>")[0]
+    )  # no server, no CDN
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("RGB"))
+    canvas = img[200:, :]  # below the legend
+    assert canvas.std() > 10  # not blank
+    assert np.mean(np.abs(canvas.astype(int) - canvas[5, -5].astype(int)).sum(axis=-1) > 60) > 0.01
+    for colour in (FORCE_COLOUR, MOMENT_COLOUR, LOAD_COLOUR):
+        assert _count(canvas, colour) > 150, f"#{colour:06x} missing"
+
+
+def test_live_viewer_prints_its_url():
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "fivelink", "view", "tip-pinch", "--no-browser", "--seconds", "0"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "meshcat: http://127.0.0.1:" in proc.stdout and "1 mm =" in proc.stdout
