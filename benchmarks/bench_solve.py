@@ -58,23 +58,34 @@ def main() -> None:
         raw = per_call(lambda backend=backend: backend(qp), args.repeat)
         checked = per_call(lambda name=name: solve(problem, name), args.repeat)
         e2e = per_call(
-            lambda name=name: joint_reactions(pm, solve(build_problem(pm, posture), name)), args.repeat
+            lambda name=name: joint_reactions(pm, solve(build_problem(pm, posture), name)),
+            args.repeat,
         )
         rows.append((name, raw, checked, e2e))
     arms = per_call(lambda: fl.lengths_and_moment_arms(pm, posture.q), args.repeat * 20)
-    qs = np.random.default_rng(0).uniform(thumb.skeleton.lower, thumb.skeleton.upper, size=(10000, 5))
+    qs = np.random.default_rng(0).uniform(
+        thumb.skeleton.lower, thumb.skeleton.upper, size=(10000, 5)
+    )
     batch = per_call(lambda: fl.moment_arms_batch(pm, qs), 3) / len(qs)
 
     base = {k: v for k, v in zip(("raw", "checked", "e2e"), rows[0][1:], strict=True)}
-    print(f"fivelink benchmark, posture {args.posture}; {cpu_name()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}")
-    print(f"{'backend':10s} {'backend [us]':>14s} {'ratio':>6s} {'solve+refine+check [us]':>24s} "
-          f"{'ratio':>6s} {'end to end [us]':>16s} {'ratio':>6s}")
+    print(
+        f"fivelink benchmark, posture {args.posture}; {cpu_name()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}"
+    )
+    print(
+        f"{'backend':10s} {'backend [us]':>14s} {'ratio':>6s} {'solve+refine+check [us]':>24s} "
+        f"{'ratio':>6s} {'end to end [us]':>16s} {'ratio':>6s}"
+    )
     for name, raw, checked, e2e in rows:
-        print(f"{name:10s} {raw:14.0f} {raw / base['raw']:6.2f} {checked:24.0f} "
-              f"{checked / base['checked']:6.2f} {e2e:16.0f} {e2e / base['e2e']:6.2f}")
-    print(f"moment arms, one posture: {arms:.1f} us; batched over 10000 postures (2 threads): "
-          f"{batch:.2f} us per posture")
+        print(
+            f"{name:10s} {raw:14.0f} {raw / base['raw']:6.2f} {checked:24.0f} "
+            f"{checked / base['checked']:6.2f} {e2e:16.0f} {e2e / base['e2e']:6.2f}"
+        )
+    print(
+        f"moment arms, one posture: {arms:.1f} us; batched over 10000 postures (2 threads): "
+        f"{batch:.2f} us per posture"
+    )
     print("end to end = moment arms + load moments + solve + refine + check + joint reactions")
 
 

@@ -294,6 +294,66 @@ def cmd_report(args) -> int:
     return 0
 
 
+def _sorted_postures(args, skeleton, names=None):
+    names = list(names) if names else io.available("postures", args.postures)
+    postures = [io.load_posture(n, args.postures, skeleton) for n in names]
+    order = ["key-pinch", "screwdriver", "tip-pinch", "wide-grasp"]
+    if not names or set(names) <= set(order):
+        postures.sort(
+            key=lambda p: (order.index(p.name) if p.name in order else len(order), p.name)
+        )
+    return postures
+
+
+def cmd_compare(args) -> int:
+    from .compare import compare_paper, format_comparison
+    from .report import run_report
+
+    skeleton = _skeleton(args)
+    load = parse_load(args.load)
+    pm = _paths(args, skeleton)
+    results = run_report(
+        pm,
+        _sorted_postures(args, skeleton),
+        load_n=load,
+        solver=args.solver,
+        pcsa_set=args.pcsa_set,
+        sigma_max=args.sigma_max,
+        without=parse_without(args.without, pm.names),
+    )
+    print(format_comparison(compare_paper(pm, results, load)))
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from . import plots
+
+    skeleton = _skeleton(args)
+    pm = _paths(args, skeleton)
+    if args.what == "moment-arms":
+        muscles = parse_without(args.muscle, pm.names) if args.muscle else None
+        base = None
+        if args.posture_name:
+            base = io.load_posture(args.posture_name, args.postures, skeleton).q
+        plots.plot_moment_arms(pm, muscles, base, path=args.output)
+    else:
+        from .report import run_report
+
+        load = parse_load(args.load)
+        results = run_report(
+            pm,
+            _sorted_postures(args, skeleton, args.names),
+            load_n=load,
+            solver=args.solver,
+            pcsa_set=args.pcsa_set,
+            sigma_max=args.sigma_max,
+            without=parse_without(args.without, pm.names),
+        )
+        plots.plot_forces(pm, results, path=args.output, stress=args.stress)
+    print(f"wrote {args.output}")
+    return 0
+
+
 def cmd_view(args) -> int:
     from .report import run_posture
     from .scene import build_scene
@@ -387,6 +447,34 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data_options(p)
     _add_solve_options(p)
     p.set_defaults(func=cmd_report)
+    p = sub.add_parser(
+        "compare-paper", help="our Tables 1-3 next to the paper's, with the recruitment check"
+    )
+    _add_data_options(p)
+    _add_solve_options(p)
+    p.set_defaults(func=cmd_compare)
+    p = sub.add_parser("plot", help="figures: moment-arms | forces (PNG, SVG or PDF by extension)")
+    plot_sub = p.add_subparsers(dest="what", required=True, parser_class=_Parser)
+    pa = plot_sub.add_parser(
+        "moment-arms", help="moment arm [mm] of each muscle against each hinge angle [deg]"
+    )
+    _add_data_options(pa)
+    pa.add_argument("--muscle", default=None, help="muscles to draw: FPL,EPL (default: all)")
+    pa.add_argument(
+        "--posture",
+        dest="posture_name",
+        default=None,
+        help="hold the other angles at this posture (default: reference)",
+    )
+    pa.add_argument("-o", "--output", required=True, help="output file")
+    pa.set_defaults(func=cmd_plot)
+    pf = plot_sub.add_parser("forces", help="muscle forces [N] per posture as bars")
+    _add_data_options(pf)
+    _add_solve_options(pf)
+    pf.add_argument("names", nargs="*", help="postures (default: all)")
+    pf.add_argument("--stress", action="store_true", help="plot stress [N/cm^2] instead of force")
+    pf.add_argument("-o", "--output", required=True, help="output file")
+    pf.set_defaults(func=cmd_plot)
     p = sub.add_parser(
         "view", help="3D scene: bones, axes, tendons, load and joint reactions (meshcat)"
     )
