@@ -16,7 +16,7 @@ report: $(BIN)/fivelink
 
 test: $(BIN)/fivelink
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q tests notebooks --nbmake
 
 bench: $(BIN)/fivelink
 	$(BIN)/python benchmarks/bench_solve.py

@@ -13,6 +13,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "build_thumb_model": "model",
     "q_from_angles": "model",
+    "axis_pair_geometry": "model",
     "body_placements": "model",
     "ThumbModel": "model",
     "compile_paths": "paths",

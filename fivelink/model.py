@@ -138,3 +138,22 @@ def joint_id(thumb: ThumbModel, name: str) -> int:
     if name not in JOINT_NAMES:
         raise UnknownName("joint", name, JOINT_NAMES)
     return thumb.model.getJointId(name)
+
+
+def axis_pair_geometry(skeleton: Skeleton) -> list[dict]:
+    """For each pair of consecutive hinges: the angle between their axes [deg] (90 =
+    orthogonal) and the length of their common normal [mm] (0 = intersecting)."""
+    out = []
+    for a, b in zip(skeleton.joints[:-1], skeleton.joints[1:], strict=True):
+        cross = np.cross(a.direction, b.direction)
+        sin = float(np.linalg.norm(cross))
+        angle = float(np.degrees(np.arctan2(sin, float(a.direction @ b.direction))))
+        if sin < 1e-12:
+            gap = b.point - a.point
+            distance = float(np.linalg.norm(gap - (gap @ a.direction) * a.direction))
+        else:
+            distance = float(abs((b.point - a.point) @ cross) / sin)
+        out.append(
+            {"pair": f"{a.name}-{b.name}", "angle_deg": angle, "common_normal_mm": distance * 1e3}
+        )
+    return out

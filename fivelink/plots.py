@@ -14,7 +14,8 @@ from .spec import JOINT_NAMES
 from .units import DEG, MM
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot, on the Agg backend unless an inline backend is active."""
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
@@ -45,7 +46,7 @@ def plot_moment_arms(
     pm: PathModel, muscles: Sequence[str] | None = None, base_q: np.ndarray | None = None, path=None
 ):
     """Five panels (one per hinge): moment arm [mm] against that hinge's angle [deg]."""
-    plt = _plt()
+    plt = pyplot()
     base_q = np.zeros(len(JOINT_NAMES)) if base_q is None else base_q
     names = list(muscles) if muscles else list(pm.names)
     curves = moment_arm_curves(pm, base_q)
@@ -70,7 +71,7 @@ def plot_forces(pm: PathModel, results: dict, path=None, stress: bool = False):
     """Grouped bars: muscle force [N] (or stress [N/cm^2]) per posture."""
     from .report import PostureResult, _all_muscles
 
-    plt = _plt()
+    plt = pyplot()
     solved = {n: r for n, r in results.items() if isinstance(r, PostureResult)}
     fig, ax = plt.subplots(figsize=(10, 4))
     width = 0.8 / max(len(solved), 1)
