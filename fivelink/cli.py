@@ -230,98 +230,163 @@ def _add_solve_options(p: argparse.ArgumentParser) -> None:
         "--sigma-max", type=float, default=None, help="optional maximum muscle stress [N/cm^2]"
     )
     p.add_argument("--without", default=None, help="muscles that produce no force: FPL,APB")
+    p.add_argument("--palsy", default=None, help="nerve-palsy preset: low-median, ulnar, radial")
+    p.add_argument(
+        "--transfer",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="tendon transfer file (repeatable)",
+    )
+    p.add_argument(
+        "--axis",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="move/tilt a hinge axis: cmc_aa:offset_mm=2,toward=volar,tilt_deg=5,tilt_about=y (repeatable)",
+    )
 
 
-def _paths(args, skeleton):
+def _paths(skeleton, tendons):
     from .model import build_thumb_model
     from .paths import compile_paths
 
-    return compile_paths(build_thumb_model(skeleton), io.load_tendons(args.tendons))
+    return compile_paths(build_thumb_model(skeleton), tendons)
 
 
-def cmd_solve(args) -> int:
-    from .report import format_result, result_to_csv, result_to_dict, run_posture
+def _scenarios(args, skeleton) -> list[dict]:
+    """The intact thumb and, for a what-if, the impaired one (and the one with its transfers).
+    Each: label, pm (compiled paths), without, pcsa_scale."""
+    from . import whatif
 
-    skeleton = _skeleton(args)
-    load = parse_load(args.load)
-    name, posture, q = _posture_q(args, skeleton)
-    if posture is None:
-        raise InvalidValue(
-            "solve needs a posture (it gives the load); --angles only overrides its angles"
+    tendons = io.load_tendons(args.tendons)
+    names = [t.name for t in tendons]
+    without = parse_without(args.without, names)
+    scale: dict[str, float] = {}
+    label = []
+    if args.palsy:
+        pal = whatif.palsy(args.palsy)
+        without = tuple(dict.fromkeys((*pal.remove, *without)))
+        scale = dict(pal.pcsa_scale)
+        label.append(f"{args.palsy} palsy")
+    if args.without:
+        label.append("without " + ",".join(parse_without(args.without, names)))
+    moved = skeleton
+    for spec in args.axis:
+        joint, opts = whatif.parse_axis_spec(spec)
+        moved = whatif.perturb_axis(moved, joint, **opts)
+        label.append(f"{joint} moved")
+    transfers = [whatif.load_transfer(f, tendons) for f in args.transfer]
+    scale = {m: v for m, v in scale.items() if m not in without}
+    intact = {"label": "intact", "pm": _paths(skeleton, tendons), "without": (), "pcsa_scale": {}}
+    if not (without or scale or args.axis or transfers):
+        return [intact]
+    out = [intact]
+    if without or scale or args.axis:
+        out.append(
+            {
+                "label": "; ".join(label),
+                "pm": _paths(moved, tendons),
+                "without": without,
+                "pcsa_scale": scale,
+            }
         )
-    pm = _paths(args, skeleton)
-    res = run_posture(
-        pm,
-        posture,
-        q=q,
-        load_n=load,
-        solver=args.solver,
-        pcsa_set=args.pcsa_set,
-        sigma_max=args.sigma_max,
-        without=parse_without(args.without, pm.names),
-        allow_out_of_range=args.allow_out_of_range,
-    )
-    if args.json:
-        print(json.dumps(result_to_dict(pm, res), indent=2))
-    elif args.csv:
-        sys.stdout.write(result_to_csv(pm, res))
-    else:
-        print(format_result(pm, res))
-    return 0
+    if transfers:
+        donors = tuple(t.donor for t in transfers if t.donor_is_existing)
+        out.append(
+            {
+                "label": ("; ".join(label) + " + " if label else "")
+                + " + ".join(t.name for t in transfers),
+                "pm": _paths(moved, whatif.apply_transfers(tendons, transfers)),
+                "without": tuple(m for m in without if m not in donors),
+                "pcsa_scale": scale,
+            }
+        )
+    return out
 
 
-def cmd_report(args) -> int:
-    from .report import format_report, run_report
-
-    skeleton = _skeleton(args)
-    load = parse_load(args.load)
-    pm = _paths(args, skeleton)
-    postures = [
-        io.load_posture(n, args.postures, skeleton) for n in io.available("postures", args.postures)
-    ]
-    order = ["key-pinch", "screwdriver", "tip-pinch", "wide-grasp"]
-    postures.sort(key=lambda p: (order.index(p.name) if p.name in order else len(order), p.name))
-    results = run_report(
-        pm,
-        postures,
-        load_n=load,
-        solver=args.solver,
-        pcsa_set=args.pcsa_set,
-        sigma_max=args.sigma_max,
-        without=parse_without(args.without, pm.names),
-    )
-    print(format_report(pm, results, load))
-    return 0
+def _solve_kwargs(args, load):
+    return {
+        "load_n": load,
+        "solver": args.solver,
+        "pcsa_set": args.pcsa_set,
+        "sigma_max": args.sigma_max,
+    }
 
 
 def _sorted_postures(args, skeleton, names=None):
     names = list(names) if names else io.available("postures", args.postures)
     postures = [io.load_posture(n, args.postures, skeleton) for n in names]
     order = ["key-pinch", "screwdriver", "tip-pinch", "wide-grasp"]
-    if not names or set(names) <= set(order):
+    if set(names) <= set(order):
         postures.sort(
             key=lambda p: (order.index(p.name) if p.name in order else len(order), p.name)
         )
     return postures
 
 
-def cmd_compare(args) -> int:
-    from .compare import compare_paper, format_comparison
+def _run_scenarios(args, skeleton, postures, load, q=None):
     from .report import run_report
+    from .whatif import Scenario
+
+    out = []
+    for sc in _scenarios(args, skeleton):
+        kw = _solve_kwargs(args, load) | {"without": sc["without"], "pcsa_scale": sc["pcsa_scale"]}
+        if q is not None:
+            kw |= {"q": q, "allow_out_of_range": args.allow_out_of_range}
+        out.append(Scenario(sc["label"], sc["pm"], run_report(sc["pm"], postures, **kw)))
+    return out
+
+
+def cmd_solve(args) -> int:
+    from .report import format_result, result_to_csv, result_to_dict
+    from .whatif import format_scenarios
 
     skeleton = _skeleton(args)
     load = parse_load(args.load)
-    pm = _paths(args, skeleton)
-    results = run_report(
-        pm,
-        _sorted_postures(args, skeleton),
-        load_n=load,
-        solver=args.solver,
-        pcsa_set=args.pcsa_set,
-        sigma_max=args.sigma_max,
-        without=parse_without(args.without, pm.names),
-    )
-    print(format_comparison(compare_paper(pm, results, load)))
+    _name, posture, q = _posture_q(args, skeleton)
+    if posture is None:
+        raise InvalidValue(
+            "solve needs a posture (it gives the load); --angles only overrides its angles"
+        )
+    scenarios = _run_scenarios(args, skeleton, [posture], load, q=q)
+    last = scenarios[-1]
+    res = last.results[posture.name]
+    if len(scenarios) > 1 and not (args.json or args.csv):
+        print(format_scenarios(scenarios, load))
+        return 0
+    if not hasattr(res, "solution"):
+        raise res  # the one posture could not be balanced
+    if args.json:
+        print(json.dumps(result_to_dict(last.pm, res), indent=2))
+    elif args.csv:
+        sys.stdout.write(result_to_csv(last.pm, res))
+    else:
+        print(format_result(last.pm, res))
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import format_report
+    from .whatif import format_scenarios
+
+    skeleton = _skeleton(args)
+    load = parse_load(args.load)
+    scenarios = _run_scenarios(args, skeleton, _sorted_postures(args, skeleton), load)
+    if len(scenarios) > 1:
+        print(format_scenarios(scenarios, load))
+    else:
+        print(format_report(scenarios[0].pm, scenarios[0].results, load))
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .compare import compare_paper, format_comparison
+
+    skeleton = _skeleton(args)
+    load = parse_load(args.load)
+    last = _run_scenarios(args, skeleton, _sorted_postures(args, skeleton), load)[-1]
+    print(format_comparison(compare_paper(last.pm, last.results, load)))
     return 0
 
 
@@ -329,33 +394,26 @@ def cmd_plot(args) -> int:
     from . import plots
 
     skeleton = _skeleton(args)
-    pm = _paths(args, skeleton)
     if args.what == "moment-arms":
+        pm = _paths(skeleton, io.load_tendons(args.tendons))
         muscles = parse_without(args.muscle, pm.names) if args.muscle else None
-        base = None
-        if args.posture_name:
-            base = io.load_posture(args.posture_name, args.postures, skeleton).q
+        base = (
+            io.load_posture(args.posture_name, args.postures, skeleton).q
+            if args.posture_name
+            else None
+        )
         plots.plot_moment_arms(pm, muscles, base, path=args.output)
     else:
-        from .report import run_report
-
         load = parse_load(args.load)
-        results = run_report(
-            pm,
-            _sorted_postures(args, skeleton, args.names),
-            load_n=load,
-            solver=args.solver,
-            pcsa_set=args.pcsa_set,
-            sigma_max=args.sigma_max,
-            without=parse_without(args.without, pm.names),
-        )
-        plots.plot_forces(pm, results, path=args.output, stress=args.stress)
+        last = _run_scenarios(args, skeleton, _sorted_postures(args, skeleton, args.names), load)[
+            -1
+        ]
+        plots.plot_forces(last.pm, last.results, path=args.output, stress=args.stress)
     print(f"wrote {args.output}")
     return 0
 
 
 def cmd_view(args) -> int:
-    from .report import run_posture
     from .scene import build_scene
 
     skeleton = _skeleton(args)
@@ -365,19 +423,11 @@ def cmd_view(args) -> int:
         raise InvalidValue(
             "view needs a posture (it gives the load); --angles only overrides its angles"
         )
-    pm = _paths(args, skeleton)
-    res = run_posture(
-        pm,
-        posture,
-        q=q,
-        load_n=load,
-        solver=args.solver,
-        pcsa_set=args.pcsa_set,
-        sigma_max=args.sigma_max,
-        without=parse_without(args.without, pm.names),
-        allow_out_of_range=args.allow_out_of_range,
-    )
-    scene = build_scene(pm, res)
+    last = _run_scenarios(args, skeleton, [posture], load, q=q)[-1]
+    res = last.results[posture.name]
+    if not hasattr(res, "solution"):
+        raise res
+    scene = build_scene(last.pm, res)
     from . import viz
 
     scales = (

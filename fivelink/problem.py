@@ -10,7 +10,7 @@ the same problem in mm, N and cm^2, the units the backends are handed (numbers o
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,6 +119,7 @@ def build_problem(
     pcsa_set: str = PCSA_SETS[0],
     sigma_max: float | None = None,
     without: Sequence[str] = (),
+    pcsa_scale: Mapping[str, float] | None = None,
     allow_out_of_range: bool = False,
 ) -> StressProblem:
     """Build the stress-minimization problem at a posture.
@@ -131,6 +132,8 @@ def build_problem(
         pcsa_set: One of ``PCSA_SETS``.
         sigma_max: Optional maximum muscle stress [N/cm^2]: f_i <= sigma_max * PCSA_i.
         without: Muscles that produce no force.
+        pcsa_scale: Muscle -> kept fraction of its PCSA (a partly paralysed unit, e.g. FPB
+            with one head lost: 0.5).
         allow_out_of_range: Accept angles outside the joint ranges.
     """
     if pcsa_set not in PCSA_SETS:
@@ -147,7 +150,13 @@ def build_problem(
     applied = place_load(pm.thumb, posture.load, load_n, placements)
     tau = load_moments(pm.thumb, applied, placements)
     keep = [i for i, n in enumerate(pm.names) if n not in set(without)]
-    pcsa = np.array([pm.tendons[i].pcsa[pcsa_set] for i in keep])
+    scale = dict(pcsa_scale or {})
+    for name, frac in scale.items():
+        if name not in pm.names:
+            raise UnknownName("muscle", name, pm.names)
+        if not (0.0 < frac <= 1.0):
+            raise InvalidValue(f"PCSA scale of {name} must be in (0, 1], got {frac}")
+    pcsa = np.array([pm.tendons[i].pcsa[pcsa_set] * scale.get(pm.names[i], 1.0) for i in keep])
     if sigma_max is None:
         upper = np.full(len(keep), np.inf)
     else:

@@ -49,6 +49,7 @@ def run_posture(
     pcsa_set: str | None = None,
     sigma_max: float | None = None,
     without: Sequence[str] = (),
+    pcsa_scale=None,
     allow_out_of_range: bool = False,
 ) -> PostureResult:
     """Build, solve and compute the reactions of one posture."""
@@ -60,6 +61,7 @@ def run_posture(
         load_n=load_n,
         sigma_max=sigma_max,
         without=without,
+        pcsa_scale=pcsa_scale,
         allow_out_of_range=allow_out_of_range,
         **kwargs,
     )
