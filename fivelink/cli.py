@@ -180,7 +180,7 @@ def cmd_moment_arms(args) -> int:
             "mp_axis_order": skeleton.mp_axis_order,
             "angles_deg": angles,
             "moment_arms_mm": {
-                m: {j: float(arms[i, k] / MM) for k, j in enumerate(JOINT_NAMES)}
+                m: {j: float(arms[i, k] / MM) for k, j in enumerate(pm.thumb.dof_names)}
                 for i, m in enumerate(pm.names)
             },
             "length_mm": {m: float(length[i] / MM) for i, m in enumerate(pm.names)},
@@ -191,10 +191,14 @@ def cmd_moment_arms(args) -> int:
     print("angles [deg]: " + ", ".join(f"{j}={a:g}" for j, a in angles.items()))
     print("moment arms [mm]: + flexes / abducts; virtual work r = -dL/dq\n")
     rows = [
-        [m, *(float(arms[i, k] / MM) for k in range(len(JOINT_NAMES))), float(length[i] / MM)]
+        [
+            m,
+            *(float(arms[i, k] / MM) for k in range(len(pm.thumb.dof_names))),
+            float(length[i] / MM),
+        ]
         for i, m in enumerate(pm.names)
     ]
-    print(format_table(["muscle", *(f"{j} [mm]" for j in JOINT_NAMES), "length [mm]"], rows))
+    print(format_table(["muscle", *(f"{j} [mm]" for j in pm.thumb.dof_names), "length [mm]"], rows))
     return 0
 
 

@@ -64,12 +64,17 @@ class InfeasibleLoad(FivelinkError):
         residual_nmm: Smallest reachable residual R f + tau per hinge [N·mm] (5,).
     """
 
-    def __init__(self, posture: str, load_n: float, unbalanced, residual_nmm, removed=()) -> None:
+    def __init__(
+        self, posture: str, load_n: float, unbalanced, residual_nmm, removed=(), dof_names=None
+    ) -> None:
+        from .spec import JOINT_NAMES
+
+        self.dof_names = tuple(dof_names or JOINT_NAMES)
         self.posture = posture
         self.unbalanced = tuple(unbalanced)
         self.residual_nmm = residual_nmm
         parts = ", ".join(
-            f"{j} ({r:+.3g} N·mm)" for j, r in unbalanced_items(unbalanced, residual_nmm)
+            f"{j} ({float(residual_nmm[self.dof_names.index(j)]):+.3g} N·mm)" for j in unbalanced
         )
         total = float(sum(r * r for r in residual_nmm) ** 0.5)
         without = f" without {', '.join(removed)}" if removed else ""
@@ -78,12 +83,6 @@ class InfeasibleLoad(FivelinkError):
             f"unbalanced hinge(s) {parts}; the smallest residual any non-negative forces reach "
             f"is |R f + tau| = {total:.4g} N·mm (non-negative least squares)"
         )
-
-
-def unbalanced_items(unbalanced, residual_nmm):
-    from .spec import JOINT_NAMES
-
-    return [(j, float(residual_nmm[JOINT_NAMES.index(j)])) for j in unbalanced]
 
 
 class SolverFailed(FivelinkError):

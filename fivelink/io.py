@@ -18,6 +18,7 @@ from .resources import DEFAULT_MODEL, data_dir
 from .spec import (
     BLOCK_KINDS,
     BODY_NAMES,
+    CMC_TYPES,
     JOINT_NAMES,
     MP_AXIS_ORDERS,
     MUSCLE_NAMES,
@@ -168,6 +169,8 @@ def load_skeleton(
     """
     path = resolve("models", name_or_path, directory)
     root = _Table(path, read_toml(path))
+    if root.has("base"):
+        return _load_variant(root, path, directory, mp_axis_order)
     order = mp_axis_order or root.str("mp_axis_order", MP_AXIS_ORDERS)
     if order not in MP_AXIS_ORDERS:
         raise UnknownName("MP axis order", order, MP_AXIS_ORDERS)
@@ -216,7 +219,7 @@ def load_skeleton(
             raise DataFileError(path, f"missing key 'landmarks.{required}'")
     surfaces = {}
     st = root.table("surfaces")
-    first_distal = {"cmc": 2, "mp": 4, "ip": 5}
+    first_distal = {"cmc": "metacarpal", "mp": "proximal_phalanx", "ip": "distal_phalanx"}
     for sname, proximal in zip(
         SURFACE_NAMES, ("trapezium", "metacarpal", "proximal_phalanx"), strict=True
     ):
@@ -233,7 +236,7 @@ def load_skeleton(
             proximal=proximal,
             centre=landmarks[centre].position,
             normal=sf.vector("normal", unit=True),
-            first_distal_body=first_distal[sname],
+            first_distal=first_distal[sname],
             source=sf.str("source"),
         )
     return Skeleton(
@@ -244,6 +247,56 @@ def load_skeleton(
         mp_axis_order=order,
         description=root.str("description", default=""),
         path=str(path),
+    )
+
+
+#: A spherical CMC centre must lie within this distance [m] of the box around the
+#: skeleton's landmarks and axis points.
+CENTRE_MARGIN = 30.0 * MM
+
+
+def _load_variant(root: _Table, path: Path, directory, mp_axis_order) -> Skeleton:
+    """A model file that changes a base model: ``base = "<model>"`` plus a ``[cmc]`` table
+    (``type = "spherical"``, ``centre_mm``, ``source``)."""
+    import dataclasses
+
+    base_name = root.str("base")
+    if Path(base_name).stem == path.stem:
+        raise root.fail("base", "a model cannot be its own base")
+    base = load_skeleton(
+        base_name, directory if directory is not None else path.parent, mp_axis_order
+    )
+    cmc = root.table("cmc")
+    kind = cmc.str("type", CMC_TYPES)
+    centre = cmc.vector("centre_mm") * MM if kind == "spherical" else None
+    if centre is not None:
+        pts = np.array(
+            [*(lm.position for lm in base.landmarks.values()), *(j.point for j in base.joints)]
+        )
+        lo, hi = pts.min(axis=0) - CENTRE_MARGIN, pts.max(axis=0) + CENTRE_MARGIN
+        if np.any(centre < lo) or np.any(centre > hi):
+            raise cmc.fail(
+                "centre_mm",
+                f"the centre {np.round(centre / MM, 1).tolist()} mm lies outside the bones' region "
+                f"{np.round(lo / MM, 1).tolist()} .. {np.round(hi / MM, 1).tolist()} mm",
+            )
+    surfaces = dict(base.surfaces)
+    if centre is not None:
+        # an interposition arthroplasty removes the trapezium: the CMC reaction acts at the ball
+        surfaces["cmc"] = dataclasses.replace(
+            surfaces["cmc"],
+            centre=centre,
+            source="the ball centre ([cmc] centre_mm): the joint transmits no moment about it",
+        )
+    return dataclasses.replace(
+        base,
+        surfaces=surfaces,
+        name=root.str("name"),
+        description=root.str("description", default=base.description),
+        path=str(path),
+        cmc_type=kind,
+        cmc_centre=centre,
+        cmc_source=cmc.str("source"),
     )
 
 

@@ -16,26 +16,74 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import AngleOutOfRange, InvalidValue, UnknownName
-from .spec import BODY_NAMES, JOINT_NAMES, Skeleton, body_index
+from .spec import BALL_DOFS, BODY_NAMES, JOINT_NAMES, SURFACE_HINGES, Skeleton
 from .units import DEG
 
 
 @dataclass(frozen=True)
 class ThumbModel:
-    """A skeleton and the Pinocchio model built from it."""
+    """A skeleton and the Pinocchio model built from it.
+
+    Attributes:
+        skeleton: The data.
+        model: Pinocchio model. Five ``RevoluteUnaligned`` joints, or (spherical CMC) a
+            ``Spherical`` joint followed by the three MP/IP hinges.
+        bodies: Bodies present, in chain order; ``bodies[k]`` is moved by Pinocchio joint k.
+        dof_names: The equilibrium DOFs, one moment equation each: the five hinges, or
+            ``cmc_x, cmc_y, cmc_z`` (moments about the trapezium axes through the ball
+            centre) and the MP and IP hinges.
+    """
 
     skeleton: Skeleton
     model: pin.Model
+    bodies: tuple[str, ...] = BODY_NAMES
+    dof_names: tuple[str, ...] = JOINT_NAMES
+
+    @property
+    def spherical(self) -> bool:
+        return self.skeleton.cmc_type == "spherical"
+
+    def body_index(self, body: str) -> int:
+        """Pinocchio joint id that carries ``body`` (0 = trapezium)."""
+        if body not in self.bodies:
+            raise UnknownName(f"body of model {self.skeleton.name}", body, self.bodies)
+        return self.bodies.index(body)
 
     def body_origin(self, body: str) -> np.ndarray:
         """Reference-posture position [m] of the origin of ``body``'s joint frame."""
-        k = body_index(body)
-        return np.zeros(3) if k == 0 else self.skeleton.joints[k - 1].point
+        k = self.body_index(body)
+        if k == 0:
+            return np.zeros(3)
+        if self.spherical:
+            return self.skeleton.cmc_centre if k == 1 else self.skeleton.joints[k].point
+        return self.skeleton.joints[k - 1].point
+
+    def dof_body(self, dof: int) -> int:
+        """Pinocchio joint id of the first body that DOF ``dof`` moves."""
+        if self.spherical:
+            return 1 if dof < 3 else dof - 1
+        return dof + 1
+
+    def surface_joint(self, surface: str) -> int:
+        """Pinocchio joint id through which the proximal bone of ``surface`` carries the
+        distal part (its reaction is RNEA's transmitted force there)."""
+        return (
+            1
+            if surface == "cmc"
+            else self.model.getJointId({"mp": "mp_fe", "ip": "ip_fe"}[surface])
+        )
+
+    def surface_dofs(self, surface: str) -> tuple[str, ...]:
+        """The equilibrium DOFs of a physical joint (its reaction has no moment about them)."""
+        if surface == "cmc":
+            return BALL_DOFS if self.spherical else ("cmc_fe", "cmc_aa")
+        return SURFACE_HINGES[surface]
 
 
 def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
     """Build the Pinocchio model: five ``RevoluteUnaligned`` joints in the paper's order
-    (``cmc_fe, cmc_aa, mp_fe, mp_aa, ip_fe``), each about its own axis through its own point.
+    (``cmc_fe, cmc_aa, mp_fe, mp_aa, ip_fe``), each about its own axis through its own point;
+    or, for a spherical CMC, a ``Spherical`` joint at the centre then the MP and IP hinges.
 
     The links are massless (zero inertia): the model is for statics, and gravity is off.
     """
@@ -43,18 +91,63 @@ def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
     model.name = skeleton.name
     model.gravity = pin.Motion.Zero()
     model.addFrame(pin.Frame("trapezium", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    parent, previous = 0, np.zeros(3)
-    for joint in skeleton.joints:
-        placement = pin.SE3(np.eye(3), joint.point - previous)
-        jid = model.addJoint(
-            parent, pin.JointModelRevoluteUnaligned(joint.direction), placement, joint.name
-        )
+
+    def add(parent, jmodel, point, previous, name, child):
+        jid = model.addJoint(parent, jmodel, pin.SE3(np.eye(3), point - previous), name)
         model.appendBodyToJoint(jid, pin.Inertia.Zero(), pin.SE3.Identity())
-        model.addFrame(pin.Frame(joint.child, jid, jid, pin.SE3.Identity(), pin.FrameType.BODY))
-        parent, previous = jid, joint.point
-    model.lowerPositionLimit = skeleton.lower.copy()
-    model.upperPositionLimit = skeleton.upper.copy()
-    return ThumbModel(skeleton=skeleton, model=model)
+        model.addFrame(pin.Frame(child, jid, jid, pin.SE3.Identity(), pin.FrameType.BODY))
+        return jid
+
+    if skeleton.cmc_type == "spherical":
+        parent = add(
+            0, pin.JointModelSpherical(), skeleton.cmc_centre, np.zeros(3), "cmc", "metacarpal"
+        )
+        previous = skeleton.cmc_centre
+        hinges = skeleton.joints[2:]
+        bodies = ("trapezium", "metacarpal", "mp_link", "proximal_phalanx", "distal_phalanx")
+        dofs = (*BALL_DOFS, *JOINT_NAMES[2:])
+    else:
+        parent, previous = 0, np.zeros(3)
+        hinges = skeleton.joints
+        bodies, dofs = BODY_NAMES, JOINT_NAMES
+    for joint in hinges:
+        parent = add(
+            parent,
+            pin.JointModelRevoluteUnaligned(joint.direction),
+            joint.point,
+            previous,
+            joint.name,
+            joint.child,
+        )
+        previous = joint.point
+    if skeleton.cmc_type != "spherical":
+        model.lowerPositionLimit = skeleton.lower.copy()
+        model.upperPositionLimit = skeleton.upper.copy()
+    return ThumbModel(skeleton=skeleton, model=model, bodies=bodies, dof_names=dofs)
+
+
+def axis_rotation(u: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix by ``angle`` [rad] about the unit vector ``u``."""
+    k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+
+
+def cmc_orientation(skeleton: Skeleton, q: np.ndarray) -> np.ndarray:
+    """The metacarpal's orientation given by the two CMC hinge angles (the rotation part of
+    the paper's T1); a spherical CMC takes this orientation about its centre."""
+    return axis_rotation(skeleton.joints[0].direction, q[0]) @ axis_rotation(
+        skeleton.joints[1].direction, q[1]
+    )
+
+
+def pinocchio_q(thumb: ThumbModel, q: np.ndarray) -> np.ndarray:
+    """Pinocchio configuration from the five posture angles [rad] (a quaternion x, y, z, w
+    for a spherical CMC)."""
+    q = np.asarray(q, dtype=float)
+    if not thumb.spherical:
+        return q
+    quat = pin.Quaternion(cmc_orientation(thumb.skeleton, q)).coeffs()
+    return np.concatenate([quat, q[2:]])
 
 
 def q_from_angles(
@@ -110,27 +203,43 @@ def check_q(skeleton: Skeleton, q: np.ndarray, *, allow_out_of_range: bool = Fal
 
 
 def body_placements(thumb: ThumbModel, q: np.ndarray) -> list[pin.SE3]:
-    """Placement of every body frame in the trapezium frame, in ``BODY_NAMES`` order."""
+    """Placement of every body frame in the trapezium frame, in ``thumb.bodies`` order, at
+    the five posture angles ``q`` [rad]."""
     data = thumb.model.createData()
-    pin.forwardKinematics(thumb.model, data, np.asarray(q, dtype=float))
-    return [data.oMi[k].copy() for k in range(len(BODY_NAMES))]
+    pin.forwardKinematics(thumb.model, data, pinocchio_q(thumb, q))
+    return [data.oMi[k].copy() for k in range(len(thumb.bodies))]
 
 
 def point_in_world(
     thumb: ThumbModel, placements: list[pin.SE3], body: str, p_ref: np.ndarray
 ) -> np.ndarray:
     """World position [m] of a point fixed in ``body`` given at the reference posture."""
-    k = body_index(body)
+    k = thumb.body_index(body)
     return placements[k].act(np.asarray(p_ref, dtype=float) - thumb.body_origin(body))
 
 
+def dof_axes(thumb: ThumbModel, placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
+    """For each equilibrium DOF: a world point (n, 3) [m] and a unit direction (n, 3) of the
+    axis its moment equation is about (a hinge axis, or a trapezium axis through the ball
+    centre)."""
+    pts, dirs = [], []
+    if thumb.spherical:
+        for k in range(3):
+            pts.append(placements[1].translation)
+            dirs.append(np.eye(3)[k])
+        hinges = list(zip(thumb.skeleton.joints[2:], range(2, 5), strict=True))
+    else:
+        hinges = list(zip(thumb.skeleton.joints, range(1, 6), strict=True))
+    for joint, jid in hinges:
+        pts.append(placements[jid].translation)
+        dirs.append(placements[jid].rotation @ joint.direction)
+    return np.array(pts), np.array(dirs)
+
+
 def hinge_axes(thumb: ThumbModel, placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
-    """World points (5, 3) [m] and unit directions (5, 3) of the five hinge axes."""
-    pts = np.array([placements[k + 1].translation for k in range(len(JOINT_NAMES))])
-    dirs = np.array(
-        [placements[k + 1].rotation @ j.direction for k, j in enumerate(thumb.skeleton.joints)]
-    )
-    return pts, dirs
+    """World points and unit directions of the equilibrium axes (the same as ``dof_axes``;
+    for the five-hinge model, the five hinge axes)."""
+    return dof_axes(thumb, placements)
 
 
 def joint_id(thumb: ThumbModel, name: str) -> int:

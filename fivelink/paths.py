@@ -25,8 +25,8 @@ import numpy as np
 
 from . import blocks
 from .exceptions import PathGeometryError
-from .model import ThumbModel, body_placements, check_q, hinge_axes, point_in_world
-from .spec import JOINT_NAMES, Block, Tendon, body_index
+from .model import ThumbModel, body_placements, check_q, dof_axes, point_in_world
+from .spec import JOINT_NAMES, Block, Tendon
 from .units import DEG, MM
 
 _AXIS_LEVER = 10.0 * MM  #: second axis node of a B block sits this far along the axis
@@ -37,14 +37,49 @@ def _rodrigues(u: np.ndarray, angle: ca.SX) -> ca.SX:
     return ca.SX.eye(3) + ca.sin(angle) * k + (1 - ca.cos(angle)) * (k @ k)
 
 
-def poe_transforms(thumb: ThumbModel, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:
-    """Rotation and translation (R_k, t_k) of each body k, such that a point with
-    reference-posture coordinates p is at R_k p + t_k: the paper's concatenated rotations
-    about arbitrary axes (eq. 2-4), written as a product of exponentials."""
+def _skew(v: ca.SX) -> ca.SX:
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0)
+    )
+
+
+def _exp_so3(w: ca.SX) -> ca.SX:
+    """exp([w]) to second order: exact value and first derivative at w = 0, which is all the
+    moment arms (derivatives at 0) use."""
+    k = _skew(w)
+    return ca.SX.eye(3) + k + 0.5 * (k @ k)
+
+
+def poe_transforms(
+    thumb: ThumbModel, q: ca.SX, delta: ca.SX | None = None
+) -> list[tuple[ca.SX, ca.SX]]:
+    """Rotation and translation (R_k, t_k) of each body k (``thumb.bodies`` order), such that
+    a point with reference-posture coordinates p is at R_k p + t_k: the paper's concatenated
+    rotations about arbitrary axes (eq. 2-4), written as a product of exponentials.
+
+    ``delta`` (one entry per equilibrium DOF, evaluated at 0) is a virtual displacement: a
+    hinge turns by q_j + delta_j; a spherical CMC turns further by the world rotation vector
+    delta[0:3] about its centre. Moment arms are -dL/d(delta) at delta = 0.
+    """
+    skel = thumb.skeleton
+    n = len(thumb.dof_names)
+    delta = ca.SX.zeros(n) if delta is None else delta
     rot, trans = ca.SX.eye(3), ca.SX.zeros(3)
     out = [(rot, trans)]
-    for k, joint in enumerate(thumb.skeleton.joints):
-        rk = _rodrigues(joint.direction, q[k])
+    if thumb.spherical:
+        c = ca.SX(skel.cmc_centre)
+        rot = (
+            _exp_so3(delta[0:3])
+            @ _rodrigues(skel.joints[0].direction, q[0])
+            @ _rodrigues(skel.joints[1].direction, q[1])
+        )
+        trans = c - rot @ c
+        out.append((rot, trans))
+        hinges = [(skel.joints[k], q[k] + delta[k + 1]) for k in range(2, 5)]
+    else:
+        hinges = [(skel.joints[k], q[k] + delta[k]) for k in range(5)]
+    for joint, angle in hinges:
+        rk = _rodrigues(joint.direction, angle)
         tk = ca.SX(joint.point) - rk @ ca.SX(joint.point)
         rot, trans = rot @ rk, rot @ tk + trans
         out.append((rot, trans))
@@ -130,13 +165,14 @@ class PathModel:
 def compile_paths(thumb: ThumbModel, tendons: Sequence[Tendon]) -> PathModel:
     """Build the CasADi length and moment-arm functions of ``tendons`` on ``thumb``."""
     q = ca.SX.sym("q", len(JOINT_NAMES))
-    transforms = poe_transforms(thumb, q)
+    delta = ca.SX.sym("delta", len(thumb.dof_names))
+    transforms = poe_transforms(thumb, q, delta)
     lengths, margins, labels, f_nodes, all_nodes = [], [], [], [], []
     for tendon in tendons:
         nodes = _tendon_nodes(thumb, tendon)
         pos_q = {}
         for nd in nodes:
-            rot, trans = transforms[body_index(nd.body)]
+            rot, trans = transforms[thumb.body_index(nd.body)]
             pos_q[nd.name] = rot @ ca.SX(nd.position) + trans
         length, block_margins = _tendon_length(tendon, pos_q)
         lengths.append(length)
@@ -151,10 +187,12 @@ def compile_paths(thumb: ThumbModel, tendons: Sequence[Tendon]) -> PathModel:
         )
         all_nodes.append(tuple(nodes))
     lvec = ca.vertcat(*lengths)
+    outputs = [lvec, -ca.jacobian(lvec, delta), ca.vertcat(*margins)]
+    outputs = ca.substitute(outputs, [delta], [ca.SX.zeros(delta.shape[0])])
     f_q = ca.Function(
         "tendon_paths",
         [q],
-        [lvec, -ca.jacobian(lvec, q), ca.vertcat(*margins)],
+        outputs,
         ["q"],
         ["length", "moment_arm", "margin"],
     )
@@ -185,7 +223,8 @@ def _check_margins(pm: PathModel, margins: np.ndarray, q: np.ndarray) -> None:
 def lengths_and_moment_arms(
     pm: PathModel, q: np.ndarray, *, allow_out_of_range: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Tendon lengths [m] (m,) and moment arms [m] (m, 5) at one posture, by virtual work.
+    """Tendon lengths [m] (m,) and moment arms [m] (m, n_dof) at one posture, by virtual
+    work (n_dof = 5 for the five-hinge thumb; columns ``pm.thumb.dof_names``).
 
     Args:
         pm: Compiled paths.
@@ -212,7 +251,7 @@ def moment_arms_batch(
     margin = np.asarray(margin).T
     _check_margins(pm, margin, qs)
     m = len(pm.names)
-    arms = np.asarray(arm).reshape(m, n, len(JOINT_NAMES)).transpose(1, 0, 2)
+    arms = np.asarray(arm).reshape(m, n, len(pm.thumb.dof_names)).transpose(1, 0, 2)
     return np.asarray(length).T, arms
 
 
@@ -246,7 +285,7 @@ def node_forces(pm: PathModel, q: np.ndarray, placements=None) -> list[NodeForce
         length, grad = f(pts.ravel())
         out.append(
             NodeForces(
-                body=np.array([body_index(nd.body) for nd in nodes]),
+                body=np.array([pm.thumb.body_index(nd.body) for nd in nodes]),
                 points=pts,
                 forces=-np.asarray(grad).reshape(-1, 3),
                 length=float(length),
@@ -259,11 +298,12 @@ def moment_arms_geometric(pm: PathModel, q: np.ndarray) -> np.ndarray:
     r"""Moment arms [m] (m, 5) from geometry: :math:`\sum_k ((p_k - a_j)\times f_k)\cdot u_j`
     over the nodes distal of each hinge, with axes and points placed by Pinocchio."""
     placements = body_placements(pm.thumb, q)
-    axis_pts, axis_dirs = hinge_axes(pm.thumb, placements)
-    out = np.zeros((len(pm.names), len(JOINT_NAMES)))
+    axis_pts, axis_dirs = dof_axes(pm.thumb, placements)
+    n = len(pm.thumb.dof_names)
+    out = np.zeros((len(pm.names), n))
     for i, nf in enumerate(node_forces(pm, q, placements)):
-        for j in range(len(JOINT_NAMES)):
-            distal = nf.body >= j + 1
+        for j in range(n):
+            distal = nf.body >= pm.thumb.dof_body(j)
             moments = np.cross(nf.points[distal] - axis_pts[j], nf.forces[distal])
             out[i, j] = moments.sum(axis=0) @ axis_dirs[j]
     return out

@@ -50,6 +50,7 @@ class StressProblem:
         pcsa_set: Which PCSA set.
         removed: Muscles excluded (paralysed); they carry no force.
         lengths: Tendon lengths (m,) [m].
+        dof_names: The equilibrium DOFs (rows of ``R`` and ``tau``).
     """
 
     muscles: tuple[str, ...]
@@ -64,6 +65,7 @@ class StressProblem:
     pcsa_set: str
     removed: tuple[str, ...] = ()
     lengths: np.ndarray | None = None
+    dof_names: tuple[str, ...] = JOINT_NAMES
 
     def scaled(self) -> ScaledQP:
         """The problem in the backends' units (mm, N, N·mm, cm^2)."""
@@ -89,6 +91,7 @@ class StressProblem:
             "pcsa_set": self.pcsa_set,
             "pcsa_cm2": (self.pcsa / CM2).tolist(),
             "upper_N": [None if not np.isfinite(u) else float(u) for u in self.upper],
+            "dofs": list(self.dof_names),
             "moment_arms_mm": (self.R / MM).tolist(),
             "load_moments_Nmm": (self.tau / N_MM).tolist(),
         }
@@ -176,6 +179,7 @@ def build_problem(
         pcsa_set=pcsa_set,
         removed=tuple(n for n in pm.names if n in set(without)),
         lengths=lengths[keep],
+        dof_names=pm.thumb.dof_names,
     )
 
 

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import body_placements, hinge_axes, point_in_world
+from .model import body_placements, dof_axes, point_in_world
 from .paths import PathModel
 from .problem import tendon_node_forces
 from .solution import Solution
-from .spec import JOINT_NAMES, SURFACE_HINGES, SURFACE_NAMES, body_index
+from .spec import SURFACE_NAMES
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,8 @@ class JointReaction:
         moment: [N·m] (3,), about ``centre``, trapezium frame.
         centre: Surface centre [m], trapezium frame.
         frame: Joint frame (3, 3), columns x, y, z; z = the proximal bone's long axis.
-        hinge_moments: Components of the moment about the joint's hinge axes [N·m] (zero).
+        hinge_moments: Components of the moment about the joint's equilibrium axes (its hinges,
+            or the ball's three axes) [N·m]: zero.
     """
 
     name: str
@@ -92,24 +93,25 @@ def joint_reactions(pm: PathModel, solution: Solution) -> dict[str, JointReactio
     thumb = pm.thumb
     q = solution.problem.q
     placements = body_placements(thumb, q)
-    axis_pts, axis_dirs = hinge_axes(thumb, placements)
+    axis_pts, axis_dirs = dof_axes(thumb, placements)
     point_forces = external_point_forces(pm, solution)
     out = {}
     for name in SURFACE_NAMES:
         surf = thumb.skeleton.surfaces[name]
-        k0 = body_index(surf.proximal)
+        k0 = thumb.body_index(surf.proximal)
+        first = thumb.body_index(surf.first_distal)
         centre = point_in_world(thumb, placements, surf.proximal, surf.centre)
         rot = placements[k0].rotation
         frame = _joint_frame(rot @ surf.normal, rot @ np.array([1.0, 0.0, 0.0]))
         total_f, total_m = np.zeros(3), np.zeros(3)
         for k, p, f in point_forces:
-            if k >= surf.first_distal_body:
+            if k >= first:
                 total_f += f
                 total_m += np.cross(p - centre, f)
         force, moment = -total_f, -total_m
         hinge = []
-        for jname in SURFACE_HINGES[name]:
-            j = JOINT_NAMES.index(jname)
+        for jname in thumb.surface_dofs(name):
+            j = thumb.dof_names.index(jname)
             hinge.append((moment + np.cross(centre - axis_pts[j], force)) @ axis_dirs[j])
         out[name] = JointReaction(name, force, moment, centre, frame, np.array(hinge))
     return out

@@ -90,7 +90,7 @@ def result_to_dict(pm: PathModel, res: PostureResult) -> dict:
     for name in pm.names:
         if name in prob.muscles:
             col = prob.R[:, prob.muscles.index(name)]
-            arms[name] = {j: float(col[k] / MM) for k, j in enumerate(JOINT_NAMES)}
+            arms[name] = {j: float(col[k] / MM) for k, j in enumerate(prob.dof_names)}
     return {
         "posture": prob.posture,
         "load_N": prob.load_n,
@@ -101,6 +101,7 @@ def result_to_dict(pm: PathModel, res: PostureResult) -> dict:
         "status": sol.status,
         "solve_time_s": sol.solve_time,
         "pcsa_set": prob.pcsa_set,
+        "dofs": list(prob.dof_names),
         "without": list(prob.removed),
         "objective_N2_per_cm4": sol.objective,
         "muscles": {
@@ -115,9 +116,9 @@ def result_to_dict(pm: PathModel, res: PostureResult) -> dict:
         },
         "moment_arms_mm": arms,
         "load_moments_Nmm": {
-            j: float(t / N_MM) for j, t in zip(JOINT_NAMES, prob.tau, strict=True)
+            j: float(t / N_MM) for j, t in zip(prob.dof_names, prob.tau, strict=True)
         },
-        "residual_Nmm": {j: float(r) for j, r in zip(JOINT_NAMES, sol.residual(), strict=True)},
+        "residual_Nmm": {j: float(r) for j, r in zip(prob.dof_names, sol.residual(), strict=True)},
         "reactions": {
             name: {
                 "force_N": r.force.tolist(),
@@ -191,7 +192,10 @@ def format_result(pm: PathModel, res: PostureResult) -> str:
         )
     )
     resid = np.abs(sol.residual()).max()
-    lines += ["", f"equilibrium residual max |R f + tau| = {resid:.2e} N·mm over the five hinges"]
+    lines += [
+        "",
+        f"equilibrium residual max |R f + tau| = {resid:.2e} N·mm over the {len(prob.dof_names)} equilibrium axes",
+    ]
     return "\n".join(lines)
 
 

@@ -17,7 +17,7 @@ from . import blocks
 from .arrows import Arrow, make_arrow, nice_scale
 from .model import body_placements, hinge_axes, point_in_world
 from .report import PostureResult
-from .spec import JOINT_NAMES, SURFACE_NAMES
+from .spec import BALL_DOFS, SURFACE_NAMES
 from .units import MM, N_MM
 
 AXIS_COLOURS = {
@@ -32,6 +32,7 @@ MOMENT_COLOUR = 0xFF00C8  #: reaction moments (double-headed)
 LOAD_COLOUR = 0x00E040  #: the applied load
 BONE_COLOUR = 0xE8DCC8
 INACTIVE_COLOUR = 0xA0A0A0
+BALL_COLOUR = 0x606060  #: centre of a spherical CMC
 ARROW_SIZE = {"shaft_radius": 1.0 * MM, "head_length": 6.0 * MM, "head_radius": 2.6 * MM}
 
 #: Bones drawn between two landmarks, with radii at the two ends [m].
@@ -103,10 +104,11 @@ def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
         if b.kind == "A":
             pts = np.array([w(n) for n in b.points])
         elif b.kind == "E":
-            j = JOINT_NAMES.index(b.joint)
+            # bulge away from the joint it crosses (a spherical CMC: from its centre)
+            j = thumb.dof_names.index(b.joint) if b.joint in thumb.dof_names else 0
             pts = blocks.sample_e(w(b.points[0]), w(b.points[1]), axis_pts[j])
         elif b.kind == "B":
-            j = JOINT_NAMES.index(b.joint)
+            j = thumb.dof_names.index(b.joint)
             pts = blocks.sample_b(
                 w(b.before), w(b.points[0]), w(b.points[1]), w(b.after), axis_pts[j], axis_dirs[j]
             )
@@ -141,7 +143,9 @@ def build_scene(pm, result: PostureResult) -> Scene:
     items["fivelink/bones/trapezium"] = Ball(
         lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]), 7 * MM, BONE_COLOUR, 0.35
     )
-    for j, name in enumerate(JOINT_NAMES):
+    for j, name in enumerate(thumb.dof_names):
+        if name in BALL_DOFS:
+            continue
         half = 18 * MM
         items[f"fivelink/axes/{name}"] = Polyline(
             np.array([axis_pts[j] - half * axis_dirs[j], axis_pts[j] + half * axis_dirs[j]]),
@@ -149,6 +153,8 @@ def build_scene(pm, result: PostureResult) -> Scene:
             1.0,
             2.0,
         )
+    if thumb.spherical:
+        items["fivelink/axes/cmc_ball"] = Ball(axis_pts[0], 3 * MM, BALL_COLOUR, 0.8)
     forces = dict(zip(prob.muscles, sol.forces, strict=True))
     fmax = max(sol.forces.max(), 1e-12)
     for tendon in pm.tendons:
@@ -179,11 +185,15 @@ def build_scene(pm, result: PostureResult) -> Scene:
     load_arrow = make_arrow(la.point - la.force * MM / lscale, la.force, MM / lscale, **ARROW_SIZE)
     if load_arrow is not None:
         items["fivelink/load"] = ArrowItem(load_arrow, LOAD_COLOUR, la.force)
-    legend = tuple((f"axis {n}", c) for n, c in AXIS_COLOURS.items()) + (
-        (f"reaction force (1 mm = {fscale:g} N)", FORCE_COLOUR),
-        (f"reaction moment, double head (1 mm = {mscale:g} N·mm)", MOMENT_COLOUR),
-        (f"load {prob.load_n:g} N (1 mm = {lscale:g} N)", LOAD_COLOUR),
-        ("tendon: yellow -> red = more force; grey = inactive", 0xFF6E00),
+    legend = (
+        tuple((f"axis {n}", c) for n, c in AXIS_COLOURS.items() if n in thumb.dof_names)
+        + ((("spherical CMC centre", BALL_COLOUR),) if thumb.spherical else ())
+        + (
+            (f"reaction force (1 mm = {fscale:g} N)", FORCE_COLOUR),
+            (f"reaction moment, double head (1 mm = {mscale:g} N·mm)", MOMENT_COLOUR),
+            (f"load {prob.load_n:g} N (1 mm = {lscale:g} N)", LOAD_COLOUR),
+            ("tendon: yellow -> red = more force; grey = inactive", 0xFF6E00),
+        )
     )
     title = f"{prob.posture}, {prob.load_n:g} N load, solver {sol.solver}"
     centre = lm("mc1_head_surface")

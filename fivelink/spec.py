@@ -27,6 +27,10 @@ BODY_NAMES: tuple[str, ...] = (
 MUSCLE_NAMES: tuple[str, ...] = ("FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI")
 #: Building blocks of the tendon paths.
 BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F")
+#: CMC joint types.
+CMC_TYPES: tuple[str, ...] = ("hinges", "spherical")
+#: Equilibrium DOFs of a spherical CMC: moments about the trapezium-frame axes through its centre.
+BALL_DOFS: tuple[str, ...] = ("cmc_x", "cmc_y", "cmc_z")
 #: Selectable PCSA sets; the first is the default.
 PCSA_SETS: tuple[str, ...] = ("jacobson-lieber", "ruhm")
 MP_AXIS_ORDERS: tuple[str, ...] = ("fe_proximal", "aa_proximal")
@@ -101,14 +105,14 @@ class Surface:
         centre: Reference point of the reaction moment, reference posture [m].
         normal: Unit vector along the proximal bone's long axis, pointing distally, in the
             proximal bone frame (= trapezium frame at the reference posture).
-        first_distal_body: Index of the first body of the distal free body.
+        first_distal: The first bone of the distal free body.
     """
 
     name: str
     proximal: str
     centre: np.ndarray
     normal: np.ndarray
-    first_distal_body: int
+    first_distal: str
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -127,10 +131,17 @@ class Skeleton:
     description: str = ""
     path: str = ""
     surfaces: Mapping[str, Surface] = field(default_factory=dict)
+    #: "hinges" (the paper's two CMC hinges) or "spherical" (a ball joint at ``cmc_centre``,
+    #: for interposition arthroplasty; the two CMC hinge angles then set its orientation).
+    cmc_type: str = "hinges"
+    cmc_centre: np.ndarray | None = None
+    cmc_source: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "landmarks", MappingProxyType(dict(self.landmarks)))
         object.__setattr__(self, "surfaces", MappingProxyType(dict(self.surfaces)))
+        if self.cmc_centre is not None:
+            object.__setattr__(self, "cmc_centre", _frozen(self.cmc_centre))
 
     def joint(self, name: str) -> Joint:
         """The joint called ``name``."""

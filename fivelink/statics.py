@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .model import ThumbModel, body_placements, hinge_axes, point_in_world
-from .spec import JOINT_NAMES, Load, body_index
+from .model import ThumbModel, body_placements, dof_axes, pinocchio_q, point_in_world
+from .spec import Load
 
 
 @dataclass(frozen=True)
@@ -35,33 +35,43 @@ class AppliedLoad:
 def place_load(thumb: ThumbModel, load: Load, magnitude_n: float, placements) -> AppliedLoad:
     """The load of magnitude [N] at the posture given by ``placements``; its direction is
     fixed in its body and turns with it."""
-    k = body_index(load.body)
+    k = thumb.body_index(load.body)
     point = point_in_world(thumb, placements, load.body, load.point)
     force = magnitude_n * (placements[k].rotation @ load.direction)
     return AppliedLoad(body=k, point=point, force=force)
 
 
 def load_moments(thumb: ThumbModel, applied: AppliedLoad, placements) -> np.ndarray:
-    """Moments [N·m] (5,) of the load about the five hinge axes (zero for hinges proximal
-    bodies only)."""
-    pts, dirs = hinge_axes(thumb, placements)
-    out = np.zeros(len(JOINT_NAMES))
-    for j in range(len(JOINT_NAMES)):
-        if applied.body >= j + 1:
+    """Moments [N·m] (n_dof,) of the load about the equilibrium axes (``thumb.dof_names``)."""
+    pts, dirs = dof_axes(thumb, placements)
+    out = np.zeros(len(thumb.dof_names))
+    for j in range(len(thumb.dof_names)):
+        if applied.body >= thumb.dof_body(j):
             out[j] = np.cross(applied.point - pts[j], applied.force) @ dirs[j]
     return out
 
 
 def load_moments_jacobian(thumb: ThumbModel, q: np.ndarray, applied: AppliedLoad) -> np.ndarray:
-    """The same moments as ``J(q)^T F`` with Pinocchio's Jacobian of the load point."""
+    """The same moments as ``J(q)^T F`` with Pinocchio's Jacobian of the load point (a
+    spherical CMC's three columns, local angular velocities, are turned to trapezium axes)."""
     model = thumb.model
     data = model.createData()
-    pin.computeJointJacobians(model, data, q)
+    pin.computeJointJacobians(model, data, pinocchio_q(thumb, q))
     jid = applied.body
     jac = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)
     lever = applied.point - data.oMi[jid].translation
     jac_point = jac[:3] - pin.skew(lever) @ jac[3:]
-    return jac_point.T @ applied.force
+    tau = jac_point.T @ applied.force
+    return local_to_dof(thumb, data.oMi[1].rotation, tau)
+
+
+def local_to_dof(thumb: ThumbModel, cmc_rotation: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Pinocchio generalized forces -> our DOF moments: a spherical joint's three entries are
+    moments about its local axes; turn them to the trapezium axes."""
+    tau = np.array(tau, dtype=float)
+    if thumb.spherical:
+        tau[:3] = cmc_rotation @ tau[:3]
+    return tau
 
 
 def rnea_transmitted_wrenches(
@@ -90,7 +100,11 @@ def rnea_transmitted_wrenches(
             continue  # forces on the fixed trapezium do not enter the chain
         fext[k] = fext[k] + placements[k].actInv(pin.Force(f, np.cross(p, f)))
     zero = np.zeros(model.nv)
-    tau = pin.rnea(model, data, q, zero, zero, fext)
+    tau = local_to_dof(
+        thumb,
+        placements[1].rotation,
+        pin.rnea(model, data, pinocchio_q(thumb, q), zero, zero, fext),
+    )
     # rnea fills data.f in the local joint frames (it does not update data.oMi)
     wrenches = [placements[i].act(data.f[i]) for i in range(model.njoints)]
-    return np.array(tau), wrenches
+    return tau, wrenches

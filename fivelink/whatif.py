@@ -87,8 +87,13 @@ class Transfer:
 
 
 def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
-    """Read a transfer file (see ``transfers/``); errors name the file and key."""
+    """Read a transfer file, or a shipped one by name (``transfers/<name>.toml``); errors
+    name the file and key."""
     path = Path(path)
+    if not path.suffix and not path.exists():
+        from .io import available, resolve
+
+        path = resolve("transfers", str(path)) if str(path) in available("transfers") else path
     root = _Table(path, read_toml(path))
     donor_t = root.table("donor")
     donor = donor_t.str("name")
@@ -364,7 +369,7 @@ def format_scenarios(scenarios: Sequence[Scenario], load_n: float) -> str:
             if isinstance(r, InfeasibleLoad):
                 hinges = ", ".join(
                     f"{j} ({v:+.1f} N·mm)"
-                    for j, v in zip(JOINT_NAMES, r.residual_nmm, strict=True)
+                    for j, v in zip(r.dof_names, r.residual_nmm, strict=True)
                     if j in r.unbalanced
                 )
                 out.append(f"  {s.label}: cannot be balanced; unbalanced hinges {hinges}")

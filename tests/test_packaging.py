@@ -33,7 +33,8 @@ def test_wheel_contains_data_and_finds_it(tmp_path):
     for kind, files in {
         "postures": ["key-pinch", "screwdriver", "tip-pinch", "wide-grasp"],
         "tendons": ["FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI"],
-        "models": ["hollister-ruhm"],
+        "models": ["hollister-ruhm", "spherical-cmc"],
+        "transfers": ["opponensplasty-fds4", "adductorplasty-ecrb"],
     }.items():
         for f in files:
             assert f"fivelink/_data/{kind}/{f}.toml" in names

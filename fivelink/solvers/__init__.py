@@ -17,7 +17,6 @@ from ..activeset import refine
 from ..exceptions import InfeasibleLoad, SolverFailed, UnknownName
 from ..problem import ScaledQP, StressProblem
 from ..solution import Solution
-from ..spec import JOINT_NAMES
 
 #: Backends in order of preference; the first is the default.
 SOLVERS: tuple[str, ...] = ("osqp", "clarabel", "ipopt")
@@ -64,9 +63,10 @@ def check_feasible(problem: StressProblem) -> None:
         raise InfeasibleLoad(
             problem.posture,
             problem.load_n,
-            [JOINT_NAMES[j] for j in np.flatnonzero(bad)],
+            [problem.dof_names[j] for j in np.flatnonzero(bad)],
             resid,
             problem.removed,
+            problem.dof_names,
         )
 
 
