@@ -342,18 +342,23 @@ def _run_scenarios(args, skeleton, postures, load, q=None):
     return out
 
 
-def cmd_solve(args) -> int:
-    from .report import format_result, result_to_csv, result_to_dict
-    from .whatif import format_scenarios
-
+def _one_posture(args, verb: str):
+    """The scenarios of one posture for ``solve`` and ``view``: (scenarios, posture, load)."""
     skeleton = _skeleton(args)
     load = parse_load(args.load)
     _name, posture, q = _posture_q(args, skeleton)
     if posture is None:
         raise InvalidValue(
-            "solve needs a posture (it gives the load); --angles only overrides its angles"
+            f"{verb} needs a posture (it gives the load); --angles only overrides its angles"
         )
-    scenarios = _run_scenarios(args, skeleton, [posture], load, q=q)
+    return _run_scenarios(args, skeleton, [posture], load, q=q), posture, load
+
+
+def cmd_solve(args) -> int:
+    from .report import format_result, result_to_csv, result_to_dict
+    from .whatif import format_scenarios
+
+    scenarios, posture, load = _one_posture(args, "solve")
     last = scenarios[-1]
     res = last.results[posture.name]
     if len(scenarios) > 1 and not (args.json or args.csv):
@@ -420,14 +425,8 @@ def cmd_plot(args) -> int:
 def cmd_view(args) -> int:
     from .scene import build_scene
 
-    skeleton = _skeleton(args)
-    load = parse_load(args.load)
-    _name, posture, q = _posture_q(args, skeleton)
-    if posture is None:
-        raise InvalidValue(
-            "view needs a posture (it gives the load); --angles only overrides its angles"
-        )
-    last = _run_scenarios(args, skeleton, [posture], load, q=q)[-1]
+    scenarios, posture, _load = _one_posture(args, "view")
+    last = scenarios[-1]
     res = last.results[posture.name]
     if not hasattr(res, "solution"):
         raise res

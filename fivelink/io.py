@@ -139,6 +139,14 @@ def resolve(kind: str, name_or_path: str | Path, directory: str | Path | None = 
     candidate = Path(name_or_path)
     if candidate.suffix == ".toml" and candidate.is_file():
         return candidate
+    if candidate.is_dir():  # a directory holding exactly one file of this kind
+        files = sorted(candidate.glob("*.toml"))
+        if len(files) == 1:
+            return files[0]
+        raise DataFileError(
+            candidate,
+            f"expected one {kind} file (*.toml) in the directory, found {len(files)}: {', '.join(f.name for f in files) or 'none'}",
+        )
     base = Path(directory) if directory is not None else data_dir(kind)
     path = base / f"{name_or_path}.toml"
     if not path.is_file():

@@ -201,3 +201,14 @@ def test_whatif_bad_input(capsys, argv, message):
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_model_from_a_directory(tmp_path, capsys):
+    models = tmp_path / "mine"
+    models.mkdir()
+    text = (data_dir("models") / "hollister-ruhm.toml").read_text()
+    (models / "longer.toml").write_text(text.replace('name = "hollister-ruhm"', 'name = "longer"'))
+    assert fl.load_skeleton(models).name == "longer"
+    (models / "second.toml").write_text(text)
+    assert main(["moment-arms", "key-pinch", "--model", str(models)]) == 1
+    assert "expected one models file (*.toml) in the directory, found 2" in capsys.readouterr().err
