@@ -210,23 +210,39 @@ def sample_f(before, s, e, after, n: int = 16) -> np.ndarray:
     return np.array([s + xx * x + ca_ * xx**4 + cb_ * xx**2 + m1 * xx for xx in xs])
 
 
-def sample_b(before, s1, s2, after, a, u, n: int = 16) -> np.ndarray:
-    """Points on the B arc from ``s1`` to ``s2``: the planar Landsmeer arc of the mean
-    sheath geometry, placed between the two sheath ends and lifted along the axis."""
+def sample_b(before, s1, s2, after, a, u, n: int = 24) -> np.ndarray:
+    """Points on the B path from ``s1`` to ``s2``: in the plane normal to the axis, the
+    circular arc tangent to both sheath lines with the model's tangent length
+    e = d - y tan(theta/2) measured from the lines' intersection (in the symmetric case the
+    arc starts and ends at the sheath ends), joined to the sheath ends along the sheath lines,
+    and lifted linearly along the axis by the sheath ends' axial offset."""
     before, s1, s2, after, a = (np.asarray(v, dtype=float) for v in (before, s1, s2, after, a))
     nrm = _np_unit(np.asarray(u, dtype=float))
 
     def proj(v):
         return v - v.dot(nrm) * nrm
 
+    p1, p2 = a + proj(s1 - a), a + proj(s2 - a)
     t1, t2 = _np_unit(proj(s1 - before)), _np_unit(proj(after - s2))
-    # Quadratic Bezier tangent to both sheath lines: a display curve through the two ends.
-    cross = np.cross(t1, t2).dot(nrm)
-    if abs(cross) < 1e-9:
-        ctrl = 0.5 * (s1 + s2)
+    theta = math.atan2(np.cross(t1, t2).dot(nrm), t1.dot(t2))
+    lift = (s2 - s1).dot(nrm)
+    if abs(theta) < 1e-6:
+        planar = np.linspace(p1, p2, n)
     else:
-        w = proj(s2 - s1)
-        lam = np.cross(w, t2).dot(nrm) / cross
-        ctrl = s1 + lam * t1 + 0.5 * (s2 - s1).dot(nrm) * nrm
-    ts = np.linspace(0.0, 1.0, n)[:, None]
-    return (1 - ts) ** 2 * s1 + 2 * (1 - ts) * ts * ctrl + ts**2 * s2
+        d = 0.5 * ((a - p1).dot(t1) + (p2 - a).dot(t2))
+        y = 0.5 * ((p1 - a).dot(np.cross(nrm, t1)) + (p2 - a).dot(np.cross(nrm, t2)))
+        e = d - y * math.tan(theta / 2)
+        w = p2 - p1  # intersection I = p1 + lam t1 of the two sheath lines
+        lam = np.cross(w, t2).dot(nrm) / np.cross(t1, t2).dot(nrm)
+        corner = p1 + lam * t1
+        q1 = corner - e * t1  # where the arc leaves the proximal sheath line
+        radius = e / math.tan(theta / 2)
+        centre = q1 + radius * np.cross(nrm, t1)
+        r0 = q1 - centre
+        phis = np.linspace(0.0, theta, n)
+        arc = np.array([centre + math.cos(f) * r0 + math.sin(f) * np.cross(nrm, r0) for f in phis])
+        planar = np.vstack([p1, arc, p2])
+    # lift in proportion to the planar arc length: a helix over the arc, as in the model
+    steps = np.linalg.norm(np.diff(planar, axis=0), axis=1)
+    k = np.concatenate([[0.0], np.cumsum(steps)]) / max(steps.sum(), 1e-300)
+    return planar + (s1 - p1) + k[:, None] * lift * nrm

@@ -124,3 +124,18 @@ def test_f_margin_negative_for_a_tangent_turned_back():
         np.array(v, dtype=float) for v in ([5, -1, 0], [0, 0, 0], [10, 0, 0], [15, 0, 0])
     )
     assert _eval(blocks.length_f, before, s, e, after)[1] < 0
+
+
+@pytest.mark.parametrize("theta", [0.3, 0.9, -0.5])
+def test_b_display_path_is_the_model_arc(theta):
+    pts = _landsmeer_points(9.0, 4.0, theta, lift=2.0)
+    length, _ = _eval(blocks.length_b, *pts)
+    path = blocks.sample_b(*pts, n=4001)
+    np.testing.assert_allclose(path[0], pts[1], atol=1e-12)
+    np.testing.assert_allclose(path[-1], pts[2], atol=1e-12)
+    planar = path.copy()
+    planar[:, 2] = 0.0
+    flat = np.linalg.norm(np.diff(planar, axis=0), axis=1).sum()
+    assert math.hypot(flat, 2.0) == pytest.approx(length, rel=1e-6)
+    helix = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
+    assert helix == pytest.approx(length, rel=1e-6)

@@ -44,13 +44,17 @@ def _solve(qp: ScaledQP, solver: str, options: dict) -> tuple[np.ndarray, str]:
     except cp.error.SolverError as exc:
         raise SolverFailed(solver.lower(), f"{exc}") from None
     if prob.status != cp.OPTIMAL or x.value is None:
-        raise SolverFailed(solver.lower(), f"status '{prob.status}'", hint="try --solver clarabel or ipopt")
+        raise SolverFailed(
+            solver.lower(), f"status '{prob.status}'", hint="try --solver clarabel or ipopt"
+        )
     return np.asarray(x.value, dtype=float), str(prob.status)
 
 
 def solve_osqp(qp: ScaledQP) -> tuple[np.ndarray, str]:
     """OSQP through cvxpy, tight tolerances and polishing."""
-    return _solve(qp, "OSQP", {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 200000})
+    return _solve(
+        qp, "OSQP", {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 200000}
+    )
 
 
 def solve_clarabel(qp: ScaledQP) -> tuple[np.ndarray, str]:
