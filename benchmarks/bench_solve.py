@@ -16,7 +16,7 @@ import numpy as np
 import fivelink as fl
 from fivelink.problem import build_problem
 from fivelink.reactions import joint_reactions
-from fivelink.solvers import SOLVERS, _backend, solve
+from fivelink.solvers import SOLVERS, get_backend, solve
 
 
 def per_call(fn, repeat: int) -> float:
@@ -54,7 +54,7 @@ def main() -> None:
 
     rows = []
     for name in SOLVERS:
-        backend = _backend(name)
+        backend = get_backend(name)
         raw = per_call(lambda backend=backend: backend(qp), args.repeat)
         checked = per_call(lambda name=name: solve(problem, name), args.repeat)
         e2e = per_call(

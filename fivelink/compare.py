@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import PostureResult, _all_muscles
+from .report import PostureResult, muscle_table
 from .tables import format_table
 from .units import N_MM
 
@@ -91,7 +91,7 @@ def compare_paper(
         if not isinstance(res, PostureResult):
             infeasible.append(posture)
             continue
-        ours = _all_muscles(pm, res.solution)
+        ours = muscle_table(pm, res.solution)
         for m, values in paper.muscle_forces.items():
             f, p = ours[m][0], values[c] * k
             muscles.append((posture, m, f, p, (f > threshold) == (p > threshold)))

@@ -69,7 +69,7 @@ def plot_moment_arms(
 
 def plot_forces(pm: PathModel, results: dict, path=None, stress: bool = False):
     """Grouped bars: muscle force [N] (or stress [N/cm^2]) per posture."""
-    from .report import PostureResult, _all_muscles
+    from .report import PostureResult, muscle_table
 
     plt = pyplot()
     solved = {n: r for n, r in results.items() if isinstance(r, PostureResult)}
@@ -77,7 +77,7 @@ def plot_forces(pm: PathModel, results: dict, path=None, stress: bool = False):
     width = 0.8 / max(len(solved), 1)
     x = np.arange(len(pm.names))
     for k, (name, res) in enumerate(solved.items()):
-        table = _all_muscles(pm, res.solution)
+        table = muscle_table(pm, res.solution)
         values = [table[m][1 if stress else 0] for m in pm.names]
         ax.bar(x + (k - (len(solved) - 1) / 2) * width, values, width, label=name)
     ax.set_xticks(x, pm.names)

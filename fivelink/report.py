@@ -69,7 +69,7 @@ def run_posture(
     return PostureResult(solution, joint_reactions(pm, solution))
 
 
-def _all_muscles(pm: PathModel, sol: Solution) -> dict[str, tuple[float, float, float]]:
+def muscle_table(pm: PathModel, sol: Solution) -> dict[str, tuple[float, float, float]]:
     """(force [N], stress [N/cm^2], PCSA [cm^2]) for every muscle, removed ones at zero."""
     out = {}
     for name, tendon in zip(pm.names, pm.tendons, strict=True):
@@ -85,7 +85,7 @@ def _all_muscles(pm: PathModel, sol: Solution) -> dict[str, tuple[float, float, 
 def result_to_dict(pm: PathModel, res: PostureResult) -> dict:
     """The JSON document of ``fivelink solve --json`` (keys are stable)."""
     sol, prob = res.solution, res.solution.problem
-    muscles = _all_muscles(pm, sol)
+    muscles = muscle_table(pm, sol)
     arms = {}
     for name in pm.names:
         if name in prob.muscles:
@@ -153,7 +153,7 @@ def format_result(pm: PathModel, res: PostureResult) -> str:
     ]
     rows = [
         [n, f, s, a, "yes" if f > 1e-6 else ("removed" if n in prob.removed else "-")]
-        for n, (f, s, a) in _all_muscles(pm, sol).items()
+        for n, (f, s, a) in muscle_table(pm, sol).items()
     ]
     lines.append(
         format_table(["muscle", "force [N]", "stress [N/cm^2]", "PCSA [cm^2]", "active"], rows)
@@ -257,7 +257,7 @@ def format_report(
     rows = []
     for m in pm.names:
         rows.append(
-            [m, *(cell(n, lambda r, m=m: _all_muscles(pm, r.solution)[m][0]) for n in names)]
+            [m, *(cell(n, lambda r, m=m: muscle_table(pm, r.solution)[m][0]) for n in names)]
         )
     out.append(format_table(["muscle", *(f"{n} [N]" for n in names)], rows, floatfmt=".1f"))
     out += [

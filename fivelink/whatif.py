@@ -298,9 +298,9 @@ class Scenario:
 
 
 def _forces(pm, res) -> dict[str, float]:
-    from .report import _all_muscles
+    from .report import muscle_table
 
-    return {m: v[0] for m, v in _all_muscles(pm, res.solution).items()}
+    return {m: v[0] for m, v in muscle_table(pm, res.solution).items()}
 
 
 def restoration(intact, impaired, repaired) -> str:

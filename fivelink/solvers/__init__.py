@@ -24,7 +24,8 @@ SOLVERS: tuple[str, ...] = ("osqp", "clarabel", "ipopt")
 FEASIBILITY_TOL_NMM = 1e-7
 
 
-def _backend(name: str):
+def get_backend(name: str):
+    """The backend function of a solver name (imported on first use)."""
     if name == "osqp":
         from .cvxpy_ import solve_osqp
 
@@ -95,7 +96,7 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
         InfeasibleLoad: no admissible forces balance the load.
         SolverFailed: the backend did not converge or its answer fails the checks.
     """
-    backend = _backend(solver)
+    backend = get_backend(solver)
     check_feasible(problem)
     qp = problem.scaled()
     reduced = independent_rows(qp)
