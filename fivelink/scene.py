@@ -140,9 +140,10 @@ def build_scene(pm, result: PostureResult) -> Scene:
 
     for bone, (a, b, ra, rb) in BONES.items():
         items[f"fivelink/bones/{bone}"] = Segment(lm(a), lm(b), ra, rb, BONE_COLOUR, 0.35)
-    items["fivelink/bones/trapezium"] = Ball(
-        lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]), 7 * MM, BONE_COLOUR, 0.35
-    )
+    if not thumb.spherical:  # an interposition arthroplasty excises the trapezium
+        items["fivelink/bones/trapezium"] = Ball(
+            lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]), 7 * MM, BONE_COLOUR, 0.35
+        )
     for j, name in enumerate(thumb.dof_names):
         if name in BALL_DOFS:
             continue
