@@ -247,7 +247,17 @@ def load_skeleton(
             first_distal=first_distal[sname],
             source=sf.str("source"),
         )
+    radii = {}
+    if root.has("display"):
+        rt = root.table("display").table("bone_radii_mm")
+        rt.str("source")
+        for bone in ("trapezium", "metacarpal", "proximal_phalanx", "distal_phalanx"):
+            r0, r1 = rt.vector(bone, 2)
+            if r0 <= 0 or r1 <= 0:
+                raise rt.fail(bone, f"radii must be > 0, got {r0:g}, {r1:g}")
+            radii[bone] = (r0 * MM, r1 * MM)
     return Skeleton(
+        bone_radii=radii,
         surfaces=surfaces,
         name=root.str("name"),
         joints=tuple(joints),

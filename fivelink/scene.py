@@ -35,7 +35,8 @@ INACTIVE_COLOUR = 0xA0A0A0
 BALL_COLOUR = 0x606060  #: centre of a spherical CMC
 ARROW_SIZE = {"shaft_radius": 1.0 * MM, "head_length": 6.0 * MM, "head_radius": 2.6 * MM}
 
-#: Bones drawn between two landmarks, with radii at the two ends [m].
+#: Bones drawn between two landmarks, with default radii at the two ends [m] (the model
+#: file's [display.bone_radii_mm] overrides them).
 BONES = {
     "metacarpal": ("mc1_base_surface", "mc1_head_surface", 7.0 * MM, 6.0 * MM),
     "proximal_phalanx": ("p1_base_surface", "p1_head_surface", 6.0 * MM, 4.5 * MM),
@@ -139,10 +140,14 @@ def build_scene(pm, result: PostureResult) -> Scene:
         return point_in_world(thumb, placements, mark.body, mark.position)
 
     for bone, (a, b, ra, rb) in BONES.items():
+        ra, rb = skel.bone_radii.get(bone, (ra, rb))
         items[f"fivelink/bones/{bone}"] = Segment(lm(a), lm(b), ra, rb, BONE_COLOUR, 0.35)
     if not thumb.spherical:  # an interposition arthroplasty excises the trapezium
         items["fivelink/bones/trapezium"] = Ball(
-            lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]), 7 * MM, BONE_COLOUR, 0.35
+            lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]),
+            skel.bone_radii.get("trapezium", (7 * MM, 7 * MM))[0],
+            BONE_COLOUR,
+            0.35,
         )
     for j, name in enumerate(thumb.dof_names):
         if name in BALL_DOFS:

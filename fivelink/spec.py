@@ -136,6 +136,8 @@ class Skeleton:
     cmc_type: str = "hinges"
     cmc_centre: np.ndarray | None = None
     cmc_source: str = ""
+    #: Display only: bone -> (proximal, distal) radius [m] of its solid in the 3D view.
+    bone_radii: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "landmarks", MappingProxyType(dict(self.landmarks)))
