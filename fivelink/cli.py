@@ -165,12 +165,11 @@ def cmd_muscles(args) -> int:
 
 
 def cmd_moment_arms(args) -> int:
-    from .model import build_thumb_model
-    from .paths import compile_paths, lengths_and_moment_arms
+    from .paths import lengths_and_moment_arms
 
     skeleton = _skeleton(args)
     name, _posture, q = _posture_q(args, skeleton)
-    pm = compile_paths(build_thumb_model(skeleton), io.load_tendons(args.tendons))
+    pm = _paths(skeleton, io.load_tendons(args.tendons))
     length, arms = lengths_and_moment_arms(pm, q, allow_out_of_range=args.allow_out_of_range)
     angles = {j: round(float(a / DEG), 9) for j, a in zip(JOINT_NAMES, q, strict=True)}
     if args.json:

@@ -236,19 +236,6 @@ def dof_axes(thumb: ThumbModel, placements: list[pin.SE3]) -> tuple[np.ndarray, 
     return np.array(pts), np.array(dirs)
 
 
-def hinge_axes(thumb: ThumbModel, placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
-    """World points and unit directions of the equilibrium axes (the same as ``dof_axes``;
-    for the five-hinge model, the five hinge axes)."""
-    return dof_axes(thumb, placements)
-
-
-def joint_id(thumb: ThumbModel, name: str) -> int:
-    """Pinocchio joint id of a hinge."""
-    if name not in JOINT_NAMES:
-        raise UnknownName("joint", name, JOINT_NAMES)
-    return thumb.model.getJointId(name)
-
-
 def axis_pair_geometry(skeleton: Skeleton) -> list[dict]:
     """For each pair of consecutive hinges: the angle between their axes [deg] (90 =
     orthogonal) and the length of their common normal [mm] (0 = intersecting)."""

@@ -183,9 +183,10 @@ def build_problem(
     )
 
 
-def tendon_node_forces(pm: PathModel, problem: StressProblem, forces: np.ndarray):
-    """(body, point, force) triples [m, N] of every tendon node at the solution."""
-    per_tendon = node_forces(pm, problem.q)
+def tendon_node_forces(pm: PathModel, problem: StressProblem, forces: np.ndarray, placements=None):
+    """(body, point, force) triples [m, N] of every tendon node at the solution
+    (``placements`` from ``body_placements`` may be passed to reuse a kinematics pass)."""
+    per_tendon = node_forces(pm, problem.q, placements)
     out = []
     for name, tension in zip(problem.muscles, forces, strict=True):
         nf = per_tendon[pm.names.index(name)]

@@ -78,12 +78,12 @@ def _joint_frame(normal: np.ndarray, volar: np.ndarray) -> np.ndarray:
 
 
 def external_point_forces(
-    pm: PathModel, solution: Solution
+    pm: PathModel, solution: Solution, placements=None
 ) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """Every external point force on the thumb at the solution: tendon node forces and the
     applied load, as (body index, point [m], force [N])."""
     problem = solution.problem
-    forces = tendon_node_forces(pm, problem, solution.forces)
+    forces = tendon_node_forces(pm, problem, solution.forces, placements)
     forces.append((problem.applied.body, problem.applied.point, problem.applied.force))
     return forces
 
@@ -94,7 +94,7 @@ def joint_reactions(pm: PathModel, solution: Solution) -> dict[str, JointReactio
     q = solution.problem.q
     placements = body_placements(thumb, q)
     axis_pts, axis_dirs = dof_axes(thumb, placements)
-    point_forces = external_point_forces(pm, solution)
+    point_forces = external_point_forces(pm, solution, placements)
     out = {}
     for name in SURFACE_NAMES:
         surf = thumb.skeleton.surfaces[name]

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import blocks
 from .arrows import Arrow, make_arrow, nice_scale
-from .model import body_placements, hinge_axes, point_in_world
+from .model import body_placements, dof_axes, point_in_world
 from .report import PostureResult
 from .spec import BALL_DOFS, SURFACE_NAMES
 from .units import MM, N_MM
@@ -132,7 +132,7 @@ def build_scene(pm, result: PostureResult) -> Scene:
     thumb = pm.thumb
     skel = thumb.skeleton
     placements = body_placements(thumb, prob.q)
-    axis_pts, axis_dirs = hinge_axes(thumb, placements)
+    axis_pts, axis_dirs = dof_axes(thumb, placements)
     items: dict[str, object] = {}
 
     def lm(name):

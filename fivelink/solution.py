@@ -74,7 +74,7 @@ class Solution:
         stationarity = grad - sc.R.T @ self.lam - self.mu + self.nu
         finite = np.isfinite(sc.ub)
         ub = np.where(finite, sc.ub, np.inf)
-        gap = np.where(finite, np.where(finite, sc.ub, 0.0) - self.forces, 0.0)
+        gap = np.where(finite, ub - self.forces, 0.0)
         scale = max(float(np.max(np.abs(grad))), 1e-300)
         return {
             "stationarity": float(np.max(np.abs(stationarity)) / scale),

@@ -42,11 +42,6 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def body_index(body: str) -> int:
-    """Position of a body in the chain (0 = trapezium)."""
-    return BODY_NAMES.index(body)
-
-
 @dataclass(frozen=True)
 class Joint:
     """A hinge: a line (point, unit direction) fixed in its parent body.

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 
 import fivelink as fl
 from fivelink.exceptions import AngleOutOfRange, InvalidValue, UnknownName
-from fivelink.model import body_placements, check_q, hinge_axes, point_in_world
+from fivelink.model import body_placements, check_q, dof_axes, point_in_world
 from fivelink.spec import BODY_NAMES, JOINT_NAMES
 from fivelink.units import DEG
 
@@ -88,9 +88,9 @@ def test_sign_convention_flexion_volar_abduction_radial(thumb, skeleton):
         assert moved[axis] - base[axis] > 0.5e-3, JOINT_NAMES[k]
 
 
-def test_hinge_axes_follow_the_chain(thumb):
+def test_dof_axes_follow_the_chain(thumb):
     q = np.array([0.3, -0.2, 0.5, 0.1, 0.7])
-    pts, dirs = hinge_axes(thumb, body_placements(thumb, q))
+    pts, dirs = dof_axes(thumb, body_placements(thumb, q))
     np.testing.assert_allclose(pts[0], SKEL.joints[0].point, atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), 1.0, atol=1e-14)
     # the IP axis moves with the proximal phalanx

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 
 import fivelink as fl
 from fivelink.exceptions import PathGeometryError
-from fivelink.model import body_placements, hinge_axes, point_in_world
+from fivelink.model import body_placements, dof_axes, point_in_world
 from fivelink.paths import (
     lengths_and_moment_arms,
     moment_arms_batch,
@@ -71,7 +71,7 @@ def test_straight_muscles_line_of_action_where_it_crosses_the_hinge(thumb, tendo
     assert {t.name for t in straight} == {"FPB", "OPP", "ADP", "APL", "APB", "FDI"}
     for q in random_q(thumb.skeleton, rng, 30):
         placements = body_placements(thumb, q)
-        pts_axes, dirs = hinge_axes(thumb, placements)
+        pts_axes, dirs = dof_axes(thumb, placements)
         _, vw = lengths_and_moment_arms(PM, q)
         for t in straight:
             i = PM.names.index(t.name)
