@@ -1,51 +1,96 @@
 """fivelink: static musculoskeletal optimization of the human thumb, after the virtual
 five-link model of Giurintano, Hollister et al. (Med Eng Phys 1995).
 
-The heavy parts (Pinocchio, CasADi, cvxpy) load on first use of the names that need them.
+The public API is imported here directly (visible to IDEs and type checkers). Pinocchio and
+CasADi load with it; cvxpy, scipy.optimize, matplotlib and meshcat load only when a backend,
+the infeasibility diagnosis, a plot or a view needs them.
 """
 
 from __future__ import annotations
 
-import importlib
+from . import criteria, io, report, study, whatif
+from .criteria import CRITERIA, SquaredForce, SquaredStress
+from .exceptions import FivelinkError, InfeasibleLoad, SolverFailed
+from .io import available, load_posture, load_skeleton, load_tendon, load_tendons
+from .model import ThumbModel, axis_pair_geometry, body_placements, build_thumb_model, q_from_angles
+from .paths import (
+    PathModel,
+    compile_paths,
+    lengths_and_moment_arms,
+    moment_arms_batch,
+    moment_arms_geometric,
+    node_forces,
+)
+from .problem import StressProblem, build_problem
+from .reactions import JointReaction, joint_reactions
+from .solution import Solution
+from .solvers import BACKENDS, SOLVERS, available_solvers, solve
+from .spec import BODY_NAMES, JOINT_NAMES, MUSCLE_NAMES, PCSA_SETS
+from .study import (
+    Outcome,
+    PostureResult,
+    Scenario,
+    Study,
+    run,
+    run_posture,
+    run_report,
+    solve_posture,
+    whatif_scenarios,
+)
+from .version import __version__
+from .view import build_scene, view
 
-__version__ = "0.1.0"
-
-_LAZY = {
-    "build_thumb_model": "model",
-    "q_from_angles": "model",
-    "axis_pair_geometry": "model",
-    "body_placements": "model",
-    "ThumbModel": "model",
-    "compile_paths": "paths",
-    "lengths_and_moment_arms": "paths",
-    "moment_arms_batch": "paths",
-    "moment_arms_geometric": "paths",
-    "node_forces": "paths",
-    "PathModel": "paths",
-    "load_skeleton": "io",
-    "load_tendon": "io",
-    "load_tendons": "io",
-    "load_posture": "io",
-    "available": "io",
-    "JOINT_NAMES": "spec",
-    "BODY_NAMES": "spec",
-    "MUSCLE_NAMES": "spec",
-    "PCSA_SETS": "spec",
-    "FivelinkError": "exceptions",
-    "build_problem": "problem",
-    "solve": "solvers",
-    "SOLVERS": "solvers",
-    "joint_reactions": "reactions",
-    "run_posture": "report",
-    "run_report": "report",
-    "build_scene": "scene",
-    "view": "viz",
-}
-
-__all__ = sorted([*_LAZY, "__version__"])
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module 'fivelink' has no attribute '{name}'")
+__all__ = [
+    "BACKENDS",
+    "BODY_NAMES",
+    "CRITERIA",
+    "JOINT_NAMES",
+    "MUSCLE_NAMES",
+    "PCSA_SETS",
+    "SOLVERS",
+    "FivelinkError",
+    "InfeasibleLoad",
+    "JointReaction",
+    "Outcome",
+    "PathModel",
+    "PostureResult",
+    "Scenario",
+    "Solution",
+    "SolverFailed",
+    "SquaredForce",
+    "SquaredStress",
+    "StressProblem",
+    "Study",
+    "ThumbModel",
+    "__version__",
+    "available",
+    "available_solvers",
+    "axis_pair_geometry",
+    "body_placements",
+    "build_problem",
+    "build_scene",
+    "build_thumb_model",
+    "compile_paths",
+    "criteria",
+    "io",
+    "joint_reactions",
+    "lengths_and_moment_arms",
+    "load_posture",
+    "load_skeleton",
+    "load_tendon",
+    "load_tendons",
+    "moment_arms_batch",
+    "moment_arms_geometric",
+    "node_forces",
+    "q_from_angles",
+    "report",
+    "run",
+    "run_posture",
+    "run_report",
+    "solve",
+    "solve_posture",
+    "study",
+    "view",
+    "whatif",
+    "whatif_scenarios",
+]

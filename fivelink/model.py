@@ -127,9 +127,8 @@ def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
 
 
 def axis_rotation(u: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation matrix by ``angle`` [rad] about the unit vector ``u``."""
-    k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+    """Rotation matrix by ``angle`` [rad] about the unit vector ``u`` (Pinocchio's exp3)."""
+    return pin.exp3(np.asarray(u, dtype=float) * float(angle))
 
 
 def cmc_orientation(skeleton: Skeleton, q: np.ndarray) -> np.ndarray:

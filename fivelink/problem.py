@@ -1,35 +1,39 @@
 r"""The static optimization problem, separate from its solve.
 
-For a posture q and a load: muscle forces :math:`f \ge 0` [N] minimize
-:math:`\sum_i (f_i / A_i)^2` (A = PCSA) subject to :math:`R(q) f + \tau(q) = 0`, the moment
-equilibrium about the five hinge axes (the paper's eq. 5), optionally with
-:math:`f_i \le \sigma_{max} A_i`. A :class:`StressProblem` holds SI data; ``scaled()`` gives
-the same problem in mm, N and cm^2, the units the backends are handed (numbers of order 1-1000).
+For a posture q and a load: muscle forces :math:`f \ge 0` [N] minimize a criterion
+(:mod:`fivelink.criteria`; default the paper's :math:`\sum_i (f_i / A_i)^2`, A = PCSA) subject
+to :math:`R(q) f + \tau(q) = 0`, the moment equilibrium about the equilibrium DOFs (the five
+hinge axes: the paper's eq. 5), optionally with :math:`f_i \le \sigma_{max} A_i`. A
+:class:`StressProblem` holds SI data and its provenance; ``scaled()`` gives the QP
+``min sum h_i x_i^2`` in mm, N and N·mm, the general form every backend takes.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .criteria import Criterion, SquaredStress, get_criterion, objective
 from .exceptions import InvalidValue, UnknownName
 from .model import body_placements
 from .paths import PathModel, lengths_and_moment_arms, node_forces
 from .spec import JOINT_NAMES, PCSA_SETS, Posture
 from .statics import AppliedLoad, load_moments, place_load
 from .units import CM2, DEG, MM, N_MM, N_PER_CM2
+from .version import __version__
 
 
 @dataclass(frozen=True)
 class ScaledQP:
-    """``min sum (x_i / a_i)^2  s.t.  R x = d, 0 <= x <= ub`` in N, mm, N·mm, cm^2."""
+    """``min sum h_i x_i^2  s.t.  R x = d, 0 <= x <= ub``, x [N], R [mm], d [N·mm]; h from the
+    criterion (squared stress: 1/PCSA^2 [cm^-4])."""
 
-    R: np.ndarray  # (5, m) [mm]
-    d: np.ndarray  # (5,) [N·mm], = -tau
-    a: np.ndarray  # (m,) [cm^2]
+    R: np.ndarray  # (n_dof, m) [mm]
+    d: np.ndarray  # (n_dof,) [N·mm], = -tau
+    h: np.ndarray  # (m,) criterion weights
     ub: np.ndarray  # (m,) [N], inf where unbounded
 
 
@@ -51,6 +55,9 @@ class StressProblem:
         removed: Muscles excluded (paralysed); they carry no force.
         lengths: Tendon lengths (m,) [m].
         dof_names: The equilibrium DOFs (rows of ``R`` and ``tau``).
+        criterion: What the forces minimize (:mod:`fivelink.criteria`).
+        provenance: Where every input came from: model name and file, tendon set, PCSA set,
+            posture and its file, load, criterion, scenario (JSON-ready strings and numbers).
     """
 
     muscles: tuple[str, ...]
@@ -66,14 +73,21 @@ class StressProblem:
     removed: tuple[str, ...] = ()
     lengths: np.ndarray | None = None
     dof_names: tuple[str, ...] = JOINT_NAMES
+    criterion: Criterion = field(default_factory=SquaredStress)
+    provenance: Mapping[str, object] = field(default_factory=dict)
 
     def scaled(self) -> ScaledQP:
-        """The problem in the backends' units (mm, N, N·mm, cm^2)."""
-        return ScaledQP(R=self.R / MM, d=-self.tau / N_MM, a=self.pcsa / CM2, ub=self.upper.copy())
+        """The problem in the backends' units (mm, N, N·mm) with the criterion's weights."""
+        return ScaledQP(
+            R=self.R / MM,
+            d=-self.tau / N_MM,
+            h=self.criterion.weights(self.pcsa / CM2),
+            ub=self.upper.copy(),
+        )
 
     def objective(self, forces: np.ndarray) -> float:
-        """sum (f_i / A_i)^2 in (N/cm^2)^2."""
-        return float(np.sum((forces / (self.pcsa / CM2)) ** 2))
+        """The criterion's value at ``forces`` [N], in ``criterion.unit``."""
+        return objective(self.criterion, forces, self.pcsa / CM2)
 
     def residual(self, forces: np.ndarray) -> np.ndarray:
         """Equilibrium residual R f + tau per hinge [N·mm]."""
@@ -86,6 +100,8 @@ class StressProblem:
             "posture": self.posture,
             "load_N": self.load_n,
             "angles_deg": {j: float(a / DEG) for j, a in zip(JOINT_NAMES, self.q, strict=True)},
+            "criterion": self.criterion.name,
+            "provenance": dict(self.provenance),
             "muscles": list(self.muscles),
             "removed": list(self.removed),
             "pcsa_set": self.pcsa_set,
@@ -124,6 +140,8 @@ def build_problem(
     without: Sequence[str] = (),
     pcsa_scale: Mapping[str, float] | None = None,
     allow_out_of_range: bool = False,
+    criterion: str | Criterion = "stress2",
+    provenance: Mapping[str, object] | None = None,
 ) -> StressProblem:
     """Build the stress-minimization problem at a posture.
 
@@ -138,7 +156,11 @@ def build_problem(
         pcsa_scale: Muscle -> kept fraction of its PCSA (a partly paralysed unit, e.g. FPB
             with one head lost: 0.5).
         allow_out_of_range: Accept angles outside the joint ranges.
+        criterion: A name in ``fivelink.criteria.CRITERIA`` or a criterion object.
+        provenance: Extra provenance (e.g. the scenario); the model, tendons, PCSA set,
+            posture and load are recorded here.
     """
+    crit = get_criterion(criterion)
     if pcsa_set not in PCSA_SETS:
         raise UnknownName("PCSA set", pcsa_set, PCSA_SETS)
     if posture.load is None:
@@ -147,6 +169,7 @@ def build_problem(
     for name in without:
         if name not in pm.names:
             raise UnknownName("muscle", name, pm.names)
+    overridden = q is not None and not np.array_equal(np.asarray(q, dtype=float), posture.q)
     q = posture.q if q is None else np.asarray(q, dtype=float)
     lengths, arms = lengths_and_moment_arms(pm, q, allow_out_of_range=allow_out_of_range)
     placements = body_placements(pm.thumb, q)
@@ -180,7 +203,33 @@ def build_problem(
         removed=tuple(n for n in pm.names if n in set(without)),
         lengths=lengths[keep],
         dof_names=pm.thumb.dof_names,
+        criterion=crit,
+        provenance={
+            **paths_provenance(pm),
+            "posture": posture.name,
+            "posture_file": posture.path,
+            "angles_overridden": bool(overridden),
+            "load_N": load_n,
+            "pcsa_set": pcsa_set,
+            "criterion": crit.name,
+            "sigma_max_N_per_cm2": sigma_max,
+            **dict(provenance or {}),
+        },
     )
+
+
+def paths_provenance(pm: PathModel) -> dict[str, object]:
+    """Where a compiled model came from: skeleton name, file and MP order, tendon files."""
+    skel = pm.thumb.skeleton
+    return {
+        "fivelink_version": __version__,
+        "model": skel.name,
+        "model_file": skel.path,
+        "mp_axis_order": skel.mp_axis_order,
+        "cmc_type": skel.cmc_type,
+        "tendons": list(pm.names),
+        "tendon_files": [t.path for t in pm.tendons],
+    }
 
 
 def tendon_node_forces(pm: PathModel, problem: StressProblem, forces: np.ndarray, placements=None):
@@ -195,4 +244,11 @@ def tendon_node_forces(pm: PathModel, problem: StressProblem, forces: np.ndarray
     return out
 
 
-__all__ = ["ScaledQP", "StressProblem", "build_problem", "check_load", "tendon_node_forces"]
+__all__ = [
+    "ScaledQP",
+    "StressProblem",
+    "build_problem",
+    "check_load",
+    "paths_provenance",
+    "tendon_node_forces",
+]

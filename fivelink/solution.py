@@ -59,7 +59,7 @@ class Solution:
 
     @property
     def objective(self) -> float:
-        """sum of squared stress [(N/cm^2)^2]."""
+        """The criterion's value [``problem.criterion.unit``]."""
         return self.problem.objective(self.forces)
 
     def residual(self) -> np.ndarray:
@@ -69,8 +69,7 @@ class Solution:
     def kkt_residuals(self) -> dict[str, float]:
         """Stationarity, dual feasibility, complementarity and bound violations (scaled)."""
         sc = self.problem.scaled()
-        w = 1.0 / sc.a**2
-        grad = 2.0 * w * self.forces
+        grad = 2.0 * sc.h * self.forces
         stationarity = grad - sc.R.T @ self.lam - self.mu + self.nu
         finite = np.isfinite(sc.ub)
         ub = np.where(finite, sc.ub, np.inf)

@@ -45,3 +45,18 @@ def postures_in_range(skel):
 
 def random_q(skel, rng, n):
     return rng.uniform(skel.lower, skel.upper, size=(n, len(JOINT_NAMES)))
+
+
+@pytest.fixture(scope="session")
+def sph_skeleton():
+    return fl.load_skeleton("spherical-cmc")
+
+
+@pytest.fixture(scope="session")
+def sph_thumb(sph_skeleton):
+    return fl.build_thumb_model(sph_skeleton)
+
+
+@pytest.fixture(scope="session")
+def sph_paths(sph_thumb, tendons):
+    return fl.compile_paths(sph_thumb, tendons)

@@ -117,8 +117,11 @@ def test_malformed_user_file_through_the_cli(tmp_path, capsys):
 
 
 def test_cli_import_is_light():
+    """The package imports its API eagerly (Pinocchio, CasADi), but no optional heavy backend:
+    cvxpy, scipy.optimize, matplotlib and meshcat load only when a command needs them."""
     code = (
-        "import sys, fivelink.cli; heavy = ('pinocchio', 'casadi', 'cvxpy', 'meshcat'); "
+        "import sys, fivelink.cli; "
+        "heavy = ('cvxpy', 'scipy.optimize', 'matplotlib', 'meshcat', 'osqp', 'clarabel'); "
         "print(sorted(m for m in heavy if m in sys.modules))"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 
 import fivelink as fl
+from fivelink import run_report
 from fivelink.cli import main
-from fivelink.compare import compare_paper, load_paper
-from fivelink.report import run_report
-
-PM = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
+from fivelink.io import load_paper
+from fivelink.report import compare_paper
 
 
 def test_paper_values_are_the_papers():
@@ -25,10 +24,10 @@ def test_paper_values_are_the_papers():
     assert min(ratios) == pytest.approx(6.15) and max(ratios) == pytest.approx(24.11)
 
 
-def test_comparison_cells_and_scaling():
+def test_comparison_cells_and_scaling(paths):
     postures = [fl.load_posture(n) for n in load_paper().postures]
-    c10 = compare_paper(PM, run_report(PM, postures, load_n=10.0), 10.0)
-    c20 = compare_paper(PM, run_report(PM, postures, load_n=20.0), 20.0)
+    c10 = compare_paper(run_report(paths, postures, load_n=10.0), 10.0)
+    c20 = compare_paper(run_report(paths, postures, load_n=20.0), 20.0)
     assert len(c10.muscles) == 36 and len(c10.joint_forces) == 12
     assert c10.recruitment_agree == c20.recruitment_agree  # linear model: same recruitment
     for a, b in zip(c10.muscles, c20.muscles, strict=True):

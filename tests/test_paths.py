@@ -23,27 +23,26 @@ from fivelink.units import DEG, MM
 from .conftest import postures_in_range, random_q
 
 SKEL = fl.load_skeleton()
-PM = fl.compile_paths(fl.build_thumb_model(SKEL), fl.load_tendons())
 
 
 @settings(max_examples=250, deadline=None)
 @given(q=postures_in_range(SKEL))
-def test_virtual_work_equals_geometry(q):
-    _, vw = lengths_and_moment_arms(PM, q)
-    geo = moment_arms_geometric(PM, q)
+def test_virtual_work_equals_geometry(paths, q):
+    _, vw = lengths_and_moment_arms(paths, q)
+    geo = moment_arms_geometric(paths, q)
     np.testing.assert_allclose(vw / MM, geo / MM, atol=1e-6, rtol=0)
 
 
-def test_virtual_work_equals_finite_differences(skeleton):
+def test_virtual_work_equals_finite_differences(paths, skeleton):
     rng = np.random.default_rng(1)
     h = 1e-6
     for q in random_q(skeleton, rng, 20):
-        _, arms = lengths_and_moment_arms(PM, q)
+        _, arms = lengths_and_moment_arms(paths, q)
         for j in range(5):
             dq = np.zeros(5)
             dq[j] = h
-            lp, _ = lengths_and_moment_arms(PM, q + dq, allow_out_of_range=True)
-            lm, _ = lengths_and_moment_arms(PM, q - dq, allow_out_of_range=True)
+            lp, _ = lengths_and_moment_arms(paths, q + dq, allow_out_of_range=True)
+            lm, _ = lengths_and_moment_arms(paths, q - dq, allow_out_of_range=True)
             np.testing.assert_allclose(-(lp - lm) / (2 * h) / MM, arms[:, j] / MM, atol=1e-5)
 
 
@@ -63,7 +62,7 @@ def test_poe_kinematics_equals_pinocchio(thumb):
             np.testing.assert_allclose(rot @ origin + trans, placement.translation, atol=1e-12)
 
 
-def test_straight_muscles_line_of_action_where_it_crosses_the_hinge(thumb, tendons):
+def test_straight_muscles_line_of_action_where_it_crosses_the_hinge(paths, thumb, tendons):
     """For all-A muscles: r = ((p - a) x d) . u with p the distal end of the segment that
     crosses the hinge and d the unit vector toward its proximal end; nothing else."""
     rng = np.random.default_rng(3)
@@ -72,9 +71,9 @@ def test_straight_muscles_line_of_action_where_it_crosses_the_hinge(thumb, tendo
     for q in random_q(thumb.skeleton, rng, 30):
         placements = body_placements(thumb, q)
         pts_axes, dirs = dof_axes(thumb, placements)
-        _, vw = lengths_and_moment_arms(PM, q)
+        _, vw = lengths_and_moment_arms(paths, q)
         for t in straight:
-            i = PM.names.index(t.name)
+            i = paths.names.index(t.name)
             pts = t.blocks[0].points
             for j in range(5):
                 expected = 0.0
@@ -91,11 +90,11 @@ def test_straight_muscles_line_of_action_where_it_crosses_the_hinge(thumb, tendo
                 assert vw[i, j] == pytest.approx(expected, abs=1e-12), (t.name, JOINT_NAMES[j])
 
 
-def test_node_forces_balance(thumb):
+def test_node_forces_balance(paths, thumb):
     """A tendon path is in equilibrium with itself: its node forces sum to zero except at
     the two ends, where they are unit pulls along the path."""
     q = np.array([0.4, 0.1, 0.5, 0.05, 0.6])
-    for nf, tendon in zip(node_forces(PM, q), PM.tendons, strict=True):
+    for nf, tendon in zip(node_forces(paths, q), paths.tendons, strict=True):
         assert np.linalg.norm(nf.forces.sum(axis=0)) < 1e-12
         names = [p.name for p in tendon.points]
         first = names.index(tendon.blocks[0].points[0])
@@ -105,19 +104,19 @@ def test_node_forces_balance(thumb):
         )
 
 
-def test_batch_equals_single(skeleton):
+def test_batch_equals_single(paths, skeleton):
     rng = np.random.default_rng(4)
     qs = random_q(skeleton, rng, 64)
-    lengths, arms = moment_arms_batch(PM, qs)
+    lengths, arms = moment_arms_batch(paths, qs)
     assert lengths.shape == (64, 9) and arms.shape == (64, 9, 5)
     for k in (0, 17, 63):
-        lk, rk = lengths_and_moment_arms(PM, qs[k])
+        lk, rk = lengths_and_moment_arms(paths, qs[k])
         np.testing.assert_allclose(lengths[k], lk, atol=1e-15)
         np.testing.assert_allclose(arms[k], rk, atol=1e-15)
 
 
 @pytest.mark.parametrize("joint", range(5))
-def test_length_is_continuous_and_smooth_across_the_range(skeleton, task_postures, joint):
+def test_length_is_continuous_and_smooth_across_the_range(paths, skeleton, task_postures, joint):
     """Sweep each hinge over its whole range from every task posture: the length never
     jumps (its steps are bounded by the moment arm) and the moment arm has no kinks
     (its second difference is a smooth-function size, not a jump)."""
@@ -127,7 +126,7 @@ def test_length_is_continuous_and_smooth_across_the_range(skeleton, task_posture
     for posture in task_postures.values():
         qs = np.tile(posture.q, (grid.size, 1))
         qs[:, joint] = grid
-        lengths, arms = moment_arms_batch(PM, qs)
+        lengths, arms = moment_arms_batch(paths, qs)
         r = arms[:, :, joint]
         assert np.all(np.abs(np.diff(lengths, axis=0)) <= np.abs(r).max() * step * 1.01 + 1e-15)
         # slope of the moment arm [mm/rad] stays bounded and changes gradually
@@ -151,25 +150,25 @@ EXPECTED_SIGNS = {
 }
 
 
-def test_signs_match_published_roles(task_postures):
+def test_signs_match_published_roles(paths, task_postures):
     assert set(EXPECTED_SIGNS) == set(MUSCLE_NAMES)
     postures = {"reference": np.zeros(5)} | {n: p.q for n, p in task_postures.items()}
     assert set(postures) == {"reference", "key-pinch", "screwdriver", "tip-pinch", "wide-grasp"}
     for pname, q in postures.items():
-        _, arms = lengths_and_moment_arms(PM, q)
+        _, arms = lengths_and_moment_arms(paths, q)
         for muscle, signs in EXPECTED_SIGNS.items():
             for joint, sign in signs.items():
-                r = arms[PM.names.index(muscle), JOINT_NAMES.index(joint)] / MM
+                r = arms[paths.names.index(muscle), JOINT_NAMES.index(joint)] / MM
                 assert sign * r > 0.5, f"{pname}: {muscle} about {joint} is {r:+.2f} mm"
 
 
-def test_muscles_cross_only_the_joints_they_span():
-    _, arms = lengths_and_moment_arms(PM, np.zeros(5))
+def test_muscles_cross_only_the_joints_they_span(paths):
+    _, arms = lengths_and_moment_arms(paths, np.zeros(5))
     ip = JOINT_NAMES.index("ip_fe")
     for name in ("FPB", "EPB", "ADP", "APB", "OPP", "APL", "FDI"):
-        assert arms[PM.names.index(name), ip] == 0.0
+        assert arms[paths.names.index(name), ip] == 0.0
     for name in ("OPP", "APL", "FDI"):
-        assert np.all(arms[PM.names.index(name), 2:] == 0.0)
+        assert np.all(arms[paths.names.index(name), 2:] == 0.0)
 
 
 def test_b_arc_that_no_longer_fits_is_an_error(tmp_path, thumb):

@@ -12,22 +12,18 @@ from fivelink.reactions import external_point_forces, joint_reactions
 from fivelink.solvers import solve
 from fivelink.statics import load_moments, load_moments_jacobian, rnea_transmitted_wrenches
 
-SKEL = fl.load_skeleton()
-THUMB = fl.build_thumb_model(SKEL)
-PM = fl.compile_paths(THUMB, fl.load_tendons())
-POSTURES = {n: fl.load_posture(n) for n in fl.available("postures")}
 JOINT_OF_SURFACE = {"cmc": 1, "mp": 3, "ip": 5}  # pinocchio joint that carries the reaction
 
 
-@pytest.fixture(scope="module", params=sorted(POSTURES))
-def solved(request):
-    sol = solve(build_problem(PM, POSTURES[request.param]))
-    return sol, joint_reactions(PM, sol)
+@pytest.fixture(scope="module", params=fl.available("postures"))
+def solved(paths, task_postures, request):
+    sol = solve(build_problem(paths, task_postures[request.param]))
+    return sol, joint_reactions(paths, sol)
 
 
-def test_reactions_equal_rnea(solved):
+def test_reactions_equal_rnea(thumb, paths, solved):
     sol, reactions = solved
-    tau, wrenches = rnea_transmitted_wrenches(THUMB, sol.problem.q, external_point_forces(PM, sol))
+    tau, wrenches = rnea_transmitted_wrenches(thumb, sol.problem.q, external_point_forces(paths, sol))
     assert np.abs(tau).max() < 1e-12  # the muscles balance every hinge: RNEA needs no torque
     for name, r in reactions.items():
         w = wrenches[JOINT_OF_SURFACE[name]]
@@ -55,20 +51,20 @@ def test_mp_and_ip_mostly_compressive(solved):
         assert reactions[name].compression > reactions[name].shear
 
 
-def test_load_moments_equal_jacobian_transpose():
-    for posture in POSTURES.values():
-        problem = build_problem(PM, posture)
-        placements = body_placements(THUMB, problem.q)
-        a = load_moments(THUMB, problem.applied, placements)
-        b = load_moments_jacobian(THUMB, problem.q, problem.applied)
+def test_load_moments_equal_jacobian_transpose(task_postures, paths, thumb):
+    for posture in task_postures.values():
+        problem = build_problem(paths, posture)
+        placements = body_placements(thumb, problem.q)
+        a = load_moments(thumb, problem.applied, placements)
+        b = load_moments_jacobian(thumb, problem.q, problem.applied)
         np.testing.assert_allclose(a, b, atol=1e-14)
         np.testing.assert_allclose(a, problem.tau, atol=0)
 
 
-def test_reactions_scale_with_the_load():
-    for posture in POSTURES.values():
-        r1 = joint_reactions(PM, solve(build_problem(PM, posture, load_n=10.0)))
-        r2 = joint_reactions(PM, solve(build_problem(PM, posture, load_n=20.0)))
+def test_reactions_scale_with_the_load(task_postures, paths):
+    for posture in task_postures.values():
+        r1 = joint_reactions(paths, solve(build_problem(paths, posture, load_n=10.0)))
+        r2 = joint_reactions(paths, solve(build_problem(paths, posture, load_n=20.0)))
         for name in r1:
             np.testing.assert_allclose(r2[name].force, 2 * r1[name].force, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(r2[name].moment, 2 * r1[name].moment, rtol=1e-9, atol=1e-12)

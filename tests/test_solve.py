@@ -19,8 +19,6 @@ from fivelink.units import CM2, DEG, MM, N_MM
 from .conftest import postures_in_range
 
 SKEL = fl.load_skeleton()
-PM = fl.compile_paths(fl.build_thumb_model(SKEL), fl.load_tendons())
-POSTURES = {n: fl.load_posture(n) for n in fl.available("postures")}
 
 
 def _hand_problem(r1, r2, a1, a2, moment_nmm):
@@ -56,17 +54,17 @@ def test_two_muscles_one_hinge_solved_by_hand(solver):
     assert sol.mu[1] > 0  # its bound is active with a positive multiplier
 
 
-@pytest.mark.parametrize("name", sorted(POSTURES))
-def test_postures_solve_and_solvers_agree(name):
-    problem = build_problem(PM, POSTURES[name], load_n=10.0)
+@pytest.mark.parametrize("name", fl.available("postures"))
+def test_postures_solve_and_solvers_agree(paths, task_postures, name):
+    problem = build_problem(paths, task_postures[name], load_n=10.0)
     forces = {s: solve(problem, s).forces for s in SOLVERS}
     for s in SOLVERS[1:]:
         np.testing.assert_allclose(forces[s], forces[SOLVERS[0]], atol=1e-6, rtol=0)
 
 
-@pytest.mark.parametrize("name", sorted(POSTURES))
-def test_kkt_and_objective(name):
-    problem = build_problem(PM, POSTURES[name], load_n=10.0)
+@pytest.mark.parametrize("name", fl.available("postures"))
+def test_kkt_and_objective(paths, task_postures, name):
+    problem = build_problem(paths, task_postures[name], load_n=10.0)
     sol = solve(problem)
     assert np.max(np.abs(sol.residual())) <= 1e-9
     assert np.all(sol.forces >= 0)
@@ -76,7 +74,7 @@ def test_kkt_and_objective(name):
     assert sol.objective == pytest.approx(float(np.sum(sol.stress**2)), rel=1e-12)
     # optimality: no feasible direction in the null space of R lowers the objective
     sc = problem.scaled()
-    w = 1.0 / sc.a**2
+    w = 1.0 / (problem.pcsa / 1e-4) ** 2  # squared stress, PCSA in cm^2, computed here
     act = sol.active
     null = np.linalg.svd(sc.R[:, act])[2][np.linalg.matrix_rank(sc.R[:, act]) :]
     grad = 2 * w[act] * sol.forces[act]
@@ -91,7 +89,7 @@ def test_kkt_and_objective(name):
     ),
     point=st.sampled_from(["tip", "pulp", "p2_ulnar"]),
 )
-def test_solvers_agree_on_random_postures_and_loads(q, direction, point):
+def test_solvers_agree_on_random_postures_and_loads(paths, q, direction, point):
     """Where a physiological solution exists (stress <= 200 N/cm^2, several times the
     largest stress human muscle develops), all backends give the same forces. Random loads
     also reach postures where the optimum asks for tens of kN (the load's moment lies almost
@@ -104,7 +102,7 @@ def test_solvers_agree_on_random_postures_and_loads(q, direction, point):
         angles_source="test",
         load=Load("distal_phalanx", SKEL.landmarks[point].position, d),
     )
-    problem = build_problem(PM, posture, load_n=10.0, sigma_max=200.0)
+    problem = build_problem(paths, posture, load_n=10.0, sigma_max=200.0)
     _, resid = closest_balance(problem.scaled())
     if np.abs(resid).max() > 1e-7:
         with pytest.raises(InfeasibleLoad):
@@ -116,21 +114,21 @@ def test_solvers_agree_on_random_postures_and_loads(q, direction, point):
         np.testing.assert_allclose(solve(problem, s).forces, ref, atol=1e-6, rtol=0)
 
 
-def test_load_linearity():
-    for posture in POSTURES.values():
-        one = solve(build_problem(PM, posture, load_n=10.0))
-        two = solve(build_problem(PM, posture, load_n=20.0))
+def test_load_linearity(task_postures, paths):
+    for posture in task_postures.values():
+        one = solve(build_problem(paths, posture, load_n=10.0))
+        two = solve(build_problem(paths, posture, load_n=20.0))
         np.testing.assert_allclose(two.forces, 2 * one.forces, rtol=1e-9, atol=1e-9)
 
 
-def test_zero_load_needs_no_force():
-    sol = solve(build_problem(PM, POSTURES["key-pinch"], load_n=0.0))
+def test_zero_load_needs_no_force(paths, task_postures):
+    sol = solve(build_problem(paths, task_postures["key-pinch"], load_n=0.0))
     assert np.all(sol.forces == 0.0)
 
 
-def test_infeasible_load_names_the_hinges_and_the_residual():
-    q = fl.q_from_angles(SKEL, {"cmc_fe": 0}, base=POSTURES["wide-grasp"].angles, degrees=True)
-    problem = build_problem(PM, POSTURES["wide-grasp"], q=q)
+def test_infeasible_load_names_the_hinges_and_the_residual(paths, task_postures):
+    q = fl.q_from_angles(SKEL, {"cmc_fe": 0}, base=task_postures["wide-grasp"].angles, degrees=True)
+    problem = build_problem(paths, task_postures["wide-grasp"], q=q)
     with pytest.raises(
         InfeasibleLoad, match=r"unbalanced hinge\(s\) cmc_fe .*non-negative least squares"
     ) as err:
@@ -140,56 +138,56 @@ def test_infeasible_load_names_the_hinges_and_the_residual():
     assert np.allclose(err.value.residual_nmm, resid)
 
 
-def test_removing_all_flexors_cannot_hold_key_pinch():
+def test_removing_all_flexors_cannot_hold_key_pinch(paths, task_postures):
     problem = build_problem(
-        PM, POSTURES["key-pinch"], without=("FPL", "FPB", "OPP", "ADP", "APB", "FDI")
+        paths, task_postures["key-pinch"], without=("FPL", "FPB", "OPP", "ADP", "APB", "FDI")
     )
     with pytest.raises(InfeasibleLoad, match="without FPL, FPB, OPP, ADP, APB, FDI"):
         solve(problem)
 
 
-def test_stress_bound():
-    free = solve(build_problem(PM, POSTURES["key-pinch"]))
+def test_stress_bound(paths, task_postures):
+    free = solve(build_problem(paths, task_postures["key-pinch"]))
     # FPL alone balances the IP, so the cap must leave it its stress; it binds the muscle
     # with the highest stress (OPP)
     fpl = free.stress[free.problem.muscles.index("FPL")]
     assert free.stress.max() > fpl
     cap = 0.5 * (fpl + free.stress.max())
-    bounded = solve(build_problem(PM, POSTURES["key-pinch"], sigma_max=cap))
+    bounded = solve(build_problem(paths, task_postures["key-pinch"], sigma_max=cap))
     assert bounded.stress.max() <= cap * (1 + 1e-12)
     assert bounded.objective >= free.objective
     for s in SOLVERS[1:]:
         other = solve(bounded.problem, s)
         np.testing.assert_allclose(other.forces, bounded.forces, atol=1e-6)
     with pytest.raises(InfeasibleLoad):
-        solve(build_problem(PM, POSTURES["key-pinch"], sigma_max=0.05 * free.stress.max()))
+        solve(build_problem(paths, task_postures["key-pinch"], sigma_max=0.05 * free.stress.max()))
 
 
-def test_bad_problem_input():
+def test_bad_problem_input(paths, task_postures):
     with pytest.raises(InvalidValue, match="non-negative number of newtons"):
-        build_problem(PM, POSTURES["key-pinch"], load_n=-1.0)
+        build_problem(paths, task_postures["key-pinch"], load_n=-1.0)
     with pytest.raises(InvalidValue, match="non-negative number of newtons"):
-        build_problem(PM, POSTURES["key-pinch"], load_n=float("nan"))
+        build_problem(paths, task_postures["key-pinch"], load_n=float("nan"))
     with pytest.raises(
         UnknownName, match="Unknown solver 'gurobi'. Available: clarabel, ipopt, osqp"
     ):
-        solve(build_problem(PM, POSTURES["key-pinch"]), "gurobi")
+        solve(build_problem(paths, task_postures["key-pinch"]), "gurobi")
     with pytest.raises(UnknownName, match="Unknown muscle 'EIP'"):
-        build_problem(PM, POSTURES["key-pinch"], without=("EIP",))
+        build_problem(paths, task_postures["key-pinch"], without=("EIP",))
 
 
-def test_problem_is_inspectable_and_saved(tmp_path):
-    problem = build_problem(PM, POSTURES["tip-pinch"])
+def test_problem_is_inspectable_and_saved(paths, task_postures, tmp_path):
+    problem = build_problem(paths, task_postures["tip-pinch"])
     path = tmp_path / "p.json"
     problem.save(path)
     import json
 
     doc = json.loads(path.read_text())
     assert doc["posture"] == "tip-pinch" and len(doc["moment_arms_mm"]) == 5
-    assert doc["angles_deg"]["ip_fe"] == pytest.approx(POSTURES["tip-pinch"].angles["ip_fe"] / DEG)
+    assert doc["angles_deg"]["ip_fe"] == pytest.approx(task_postures["tip-pinch"].angles["ip_fe"] / DEG)
 
 
-def test_solvers_agree_on_200_feasible_random_cases():
+def test_solvers_agree_on_200_feasible_random_cases(paths):
     """Seeded: draw postures, load points and directions until 200 cases have a
     physiological solution (stress <= 200 N/cm^2); every backend agrees on each."""
     rng = np.random.default_rng(2026)
@@ -206,7 +204,7 @@ def test_solvers_agree_on_200_feasible_random_cases():
                 "distal_phalanx", SKEL.landmarks[points[solved % 3]].position, d / np.linalg.norm(d)
             ),
         )
-        problem = build_problem(PM, posture, load_n=10.0, sigma_max=200.0)
+        problem = build_problem(paths, posture, load_n=10.0, sigma_max=200.0)
         if np.abs(closest_balance(problem.scaled())[1]).max() > 1e-7:
             continue
         ref = solve(problem, "osqp").forces

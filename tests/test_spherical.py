@@ -23,53 +23,50 @@ from fivelink.statics import load_moments_jacobian, rnea_transmitted_wrenches
 from .conftest import postures_in_range
 
 SKEL = fl.load_skeleton("spherical-cmc")
-THUMB = fl.build_thumb_model(SKEL)
-PM = fl.compile_paths(THUMB, fl.load_tendons())
-POSTURES = {n: fl.load_posture(n) for n in fl.available("postures")}
 
 
-def test_model_structure():
-    assert THUMB.dof_names == (*BALL_DOFS, "mp_fe", "mp_aa", "ip_fe")
-    assert THUMB.model.nq == 7 and THUMB.model.nv == 6
-    assert THUMB.model.joints[1].shortname() == "JointModelSpherical"
+def test_model_structure(sph_thumb):
+    assert sph_thumb.dof_names == (*BALL_DOFS, "mp_fe", "mp_aa", "ip_fe")
+    assert sph_thumb.model.nq == 7 and sph_thumb.model.nv == 6
+    assert sph_thumb.model.joints[1].shortname() == "JointModelSpherical"
     np.testing.assert_allclose(SKEL.surfaces["cmc"].centre, SKEL.cmc_centre)
 
 
-def test_metacarpal_pivots_about_the_centre_with_the_hinged_orientation():
-    q = POSTURES["tip-pinch"].q
-    placements = body_placements(THUMB, q)
+def test_metacarpal_pivots_about_the_centre_with_the_hinged_orientation(sph_thumb, task_postures):
+    q = task_postures["tip-pinch"].q
+    placements = body_placements(sph_thumb, q)
     np.testing.assert_allclose(placements[1].translation, SKEL.cmc_centre, atol=1e-15)
     np.testing.assert_allclose(placements[1].rotation, cmc_orientation(SKEL, q), atol=1e-12)
     p = np.array([0.0, -0.02, 0.004])
     expected = SKEL.cmc_centre + cmc_orientation(SKEL, q) @ (p - SKEL.cmc_centre)
     np.testing.assert_allclose(
-        point_in_world(THUMB, placements, "metacarpal", p), expected, atol=1e-15
+        point_in_world(sph_thumb, placements, "metacarpal", p), expected, atol=1e-15
     )
 
 
 @settings(max_examples=100, deadline=None)
 @given(q=postures_in_range(SKEL))
-def test_virtual_work_equals_geometry(q):
-    _, vw = fl.lengths_and_moment_arms(PM, q)
+def test_virtual_work_equals_geometry(sph_paths, q):
+    _, vw = fl.lengths_and_moment_arms(sph_paths, q)
     assert vw.shape == (9, 6)
-    np.testing.assert_allclose(vw * 1e3, moment_arms_geometric(PM, q) * 1e3, atol=1e-6)
+    np.testing.assert_allclose(vw * 1e3, moment_arms_geometric(sph_paths, q) * 1e3, atol=1e-6)
 
 
-def test_ball_moment_arms_by_finite_rotations():
+def test_ball_moment_arms_by_finite_rotations(sph_paths, task_postures, sph_thumb):
     """-dL/dw for a small world rotation w of everything distal of the ball, by differences."""
-    q = POSTURES["key-pinch"].q
-    _, arms = fl.lengths_and_moment_arms(PM, q)
+    q = task_postures["key-pinch"].q
+    _, arms = fl.lengths_and_moment_arms(sph_paths, q)
     c, h = SKEL.cmc_centre, 1e-6
-    base = [nf.length for nf in fl.node_forces(PM, q)]
+    base = [nf.length for nf in fl.node_forces(sph_paths, q)]
     for k in range(3):
         for sgn in (1, -1):
             rot = pin.exp3(sgn * h * np.eye(3)[k])
             lengths = []
-            for f, nodes in zip(PM.f_nodes, PM.nodes, strict=True):
+            for f, nodes in zip(sph_paths.f_nodes, sph_paths.nodes, strict=True):
                 pts = []
                 for nd in nodes:
-                    p = point_in_world(THUMB, body_placements(THUMB, q), nd.body, nd.position)
-                    pts.append(c + rot @ (p - c) if THUMB.body_index(nd.body) >= 1 else p)
+                    p = point_in_world(sph_thumb, body_placements(sph_thumb, q), nd.body, nd.position)
+                    pts.append(c + rot @ (p - c) if sph_thumb.body_index(nd.body) >= 1 else p)
                 lengths.append(float(f(np.ravel(pts))[0]))
             if sgn == 1:
                 plus = np.array(lengths)
@@ -79,9 +76,9 @@ def test_ball_moment_arms_by_finite_rotations():
     assert len(base) == 9
 
 
-def test_four_postures_solve_or_say_why_and_statics_hold():
-    for posture in POSTURES.values():
-        problem = build_problem(PM, posture)
+def test_four_postures_solve_or_say_why_and_statics_hold(task_postures, sph_paths, sph_thumb):
+    for posture in task_postures.values():
+        problem = build_problem(sph_paths, posture)
         try:
             sol = solve(problem)
         except InfeasibleLoad as exc:
@@ -91,13 +88,13 @@ def test_four_postures_solve_or_say_why_and_statics_hold():
         for s in SOLVERS[1:]:
             np.testing.assert_allclose(solve(problem, s).forces, sol.forces, atol=1e-6)
         np.testing.assert_allclose(
-            load_moments_jacobian(THUMB, problem.q, problem.applied), problem.tau, atol=1e-14
+            load_moments_jacobian(sph_thumb, problem.q, problem.applied), problem.tau, atol=1e-14
         )
-        reactions = joint_reactions(PM, sol)
-        tau, wrenches = rnea_transmitted_wrenches(THUMB, problem.q, external_point_forces(PM, sol))
+        reactions = joint_reactions(sph_paths, sol)
+        tau, wrenches = rnea_transmitted_wrenches(sph_thumb, problem.q, external_point_forces(sph_paths, sol))
         assert np.abs(tau).max() < 1e-12
         for name, r in reactions.items():
-            w = wrenches[THUMB.surface_joint(name)]
+            w = wrenches[sph_thumb.surface_joint(name)]
             np.testing.assert_allclose(w.linear, r.force, atol=1e-9)
             np.testing.assert_allclose(
                 w.angular - np.cross(r.centre, w.linear), r.moment, atol=1e-12
@@ -108,7 +105,7 @@ def test_four_postures_solve_or_say_why_and_statics_hold():
         assert np.linalg.norm(reactions["cmc"].moment) < 1e-9  # a ball carries no moment
 
 
-def test_cli_and_view_with_the_spherical_model(tmp_path, capsys):
+def test_cli_and_view_with_the_spherical_model(sph_paths, task_postures, tmp_path, capsys):
     assert main(["report", "--model", "spherical-cmc"]) == 0
     assert "Table 1" in capsys.readouterr().out
     assert main(["solve", "key-pinch", "--model", "spherical-cmc", "--json"]) == 0
@@ -117,10 +114,10 @@ def test_cli_and_view_with_the_spherical_model(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["dofs"] == ["cmc_x", "cmc_y", "cmc_z", "mp_fe", "mp_aa", "ip_fe"]
     assert set(doc["load_moments_Nmm"]) == set(doc["dofs"])
-    from fivelink.report import run_posture
-    from fivelink.scene import build_scene
+    from fivelink import run_posture
+    from fivelink.view.scene import build_scene
 
-    scene = build_scene(PM, run_posture(PM, POSTURES["key-pinch"]))
+    scene = build_scene(run_posture(sph_paths, task_postures["key-pinch"]))
     assert "fivelink/axes/cmc_ball" in scene.items and "fivelink/axes/cmc_fe" not in scene.items
 
 

@@ -10,9 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fivelink as fl
-from fivelink.arrows import apex, make_arrow, nice_scale, rotation_y_to
-from fivelink.report import run_posture
-from fivelink.scene import (
+from fivelink import run_posture
+from fivelink.spec import JOINT_NAMES, MUSCLE_NAMES
+from fivelink.units import MM, N_MM
+from fivelink.view.arrows import apex, make_arrow, nice_scale, rotation_y_to
+from fivelink.view.scene import (
     FORCE_COLOUR,
     LOAD_COLOUR,
     MOMENT_COLOUR,
@@ -20,10 +22,7 @@ from fivelink.scene import (
     Polyline,
     build_scene,
 )
-from fivelink.spec import JOINT_NAMES, MUSCLE_NAMES
-from fivelink.units import MM, N_MM
 
-PM = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
 vec3 = st.tuples(*(st.floats(-100, 100, allow_nan=False) for _ in range(3))).map(np.array)
 
 
@@ -57,12 +56,12 @@ def test_rotation_y_to_and_zero_arrow():
 
 
 @pytest.fixture(scope="module", params=["key-pinch", "wide-grasp"])
-def result(request):
-    return run_posture(PM, fl.load_posture(request.param))
+def result(paths, request):
+    return run_posture(paths, fl.load_posture(request.param))
 
 
-def test_scene_paths_and_reaction_directions(result):
-    scene = build_scene(PM, result)
+def test_scene_paths_and_reaction_directions(paths, result):
+    scene = build_scene(result)
     expected = (
         [
             f"fivelink/bones/{b}"
@@ -109,10 +108,10 @@ def test_scene_paths_and_reaction_directions(result):
     assert len(scene.items["fivelink/tendons/FPL"].points) > 20
 
 
-def test_scene_commands_carry_the_paths(result):
-    from fivelink.viz import scene_commands
+def test_scene_commands_carry_the_paths(paths, result):
+    from fivelink.view.meshcat_ import scene_commands
 
-    paths = {c.path.lower() for c in scene_commands(build_scene(PM, result))}
+    paths = {c.path.lower() for c in scene_commands(build_scene(result))}
     for p in (
         "/meshcat/fivelink/reactions/cmc/force/shaft",
         "/meshcat/fivelink/reactions/ip/moment/head1",
@@ -129,7 +128,8 @@ def _count(img, colour, tol=40):
 
 
 def test_standalone_page_in_headless_chromium(tmp_path, capsys):
-    from fivelink.browser import find_chromium
+    from fivelink.view.browser import find_chromium
+
     from fivelink.cli import main
 
     if find_chromium() is None:

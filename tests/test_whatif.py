@@ -8,31 +8,21 @@ import pytest
 import fivelink as fl
 from fivelink.cli import main
 from fivelink.exceptions import DataFileError, InvalidValue, UnknownName
+from fivelink.io import load_transfer, palsies, palsy
 from fivelink.problem import build_problem
 from fivelink.resources import data_dir
 from fivelink.solvers import solve
-from fivelink.whatif import (
-    apply_transfers,
-    load_transfer,
-    palsies,
-    palsy,
-    parse_axis_spec,
-    perturb_axis,
-)
+from fivelink.whatif import apply_transfers, parse_axis_spec, perturb_axis
 
-SKEL = fl.load_skeleton()
-TENDONS = fl.load_tendons()
-PM = fl.compile_paths(fl.build_thumb_model(SKEL), TENDONS)
-POSTURES = {n: fl.load_posture(n) for n in fl.available("postures")}
 TRANSFERS = data_dir("tendons").parent / "transfers"
 
 
-@pytest.mark.parametrize("name", sorted(POSTURES))
-def test_removing_an_idle_muscle_changes_nothing_and_a_working_one_costs(name):
-    intact = solve(build_problem(PM, POSTURES[name]))
+@pytest.mark.parametrize("name", fl.available("postures"))
+def test_removing_an_idle_muscle_changes_nothing_and_a_working_one_costs(paths, task_postures, name):
+    intact = solve(build_problem(paths, task_postures[name]))
     for m, f in zip(intact.problem.muscles, intact.forces, strict=True):
         try:
-            other = solve(build_problem(PM, POSTURES[name], without=(m,)))
+            other = solve(build_problem(paths, task_postures[name], without=(m,)))
         except fl.exceptions.InfeasibleLoad:
             assert f > 0  # only a working muscle can be indispensable
             continue
@@ -59,19 +49,19 @@ def test_palsy_presets():
         palsy("high-ulnar")
 
 
-def test_half_pcsa_doubles_that_muscles_stress_cost():
-    p = POSTURES["tip-pinch"]
-    full = build_problem(PM, p)
-    half = build_problem(PM, p, pcsa_scale={"FPB": 0.5})
+def test_half_pcsa_doubles_that_muscles_stress_cost(task_postures, paths):
+    p = task_postures["tip-pinch"]
+    full = build_problem(paths, p)
+    half = build_problem(paths, p, pcsa_scale={"FPB": 0.5})
     i = full.muscles.index("FPB")
     assert half.pcsa[i] == pytest.approx(0.5 * full.pcsa[i])
     assert solve(half).forces[i] < solve(full).forces[i]
     with pytest.raises(InvalidValue, match="PCSA scale of FPB must be in"):
-        build_problem(PM, p, pcsa_scale={"FPB": 0.0})
+        build_problem(paths, p, pcsa_scale={"FPB": 0.0})
 
 
-def test_transfer_reproducing_a_muscles_own_path_reproduces_the_intact_solution(tmp_path):
-    apb = next(t for t in TENDONS if t.name == "APB")
+def test_transfer_reproducing_a_muscles_own_path_reproduces_the_intact_solution(tendons, paths, task_postures, tmp_path):
+    apb = next(t for t in tendons if t.name == "APB")
     origin, via = apb.point("origin"), apb.point("via")
     (tmp_path / "copy.toml").write_text(f"""
 name = "apb-copy"
@@ -96,10 +86,10 @@ source = "APB via"
 recipient = "APB"
 join_at = "insertion"
 """)
-    tr = load_transfer(tmp_path / "copy.toml", TENDONS)
-    pm2 = fl.compile_paths(PM.thumb, apply_transfers(TENDONS, [tr]))
-    for posture in POSTURES.values():
-        intact = solve(build_problem(PM, posture))
+    tr = load_transfer(tmp_path / "copy.toml", tendons)
+    pm2 = fl.compile_paths(paths.thumb, apply_transfers(tendons, [tr]))
+    for posture in task_postures.values():
+        intact = solve(build_problem(paths, posture))
         moved = solve(build_problem(pm2, posture, without=("APB",)))
         forces = dict(zip(moved.problem.muscles, moved.forces, strict=True))
         forces["APB"] = forces.pop("APBcopy")
@@ -107,51 +97,51 @@ join_at = "insertion"
             assert forces[m] == pytest.approx(f, abs=1e-9)
 
 
-def test_shipped_transfers_restore_balance():
+def test_shipped_transfers_restore_balance(tendons, paths, task_postures):
     for fname, pal, recipient in (
         ("opponensplasty-fds4.toml", "low-median", "APB"),
         ("adductorplasty-ecrb.toml", "ulnar", "ADP"),
     ):
-        tr = load_transfer(TRANSFERS / fname, TENDONS)
+        tr = load_transfer(TRANSFERS / fname, tendons)
         assert tr.recipient == recipient and not tr.donor_is_existing
-        pm2 = fl.compile_paths(PM.thumb, apply_transfers(TENDONS, [tr]))
+        pm2 = fl.compile_paths(paths.thumb, apply_transfers(tendons, [tr]))
         p = palsy(pal)
         impaired = solve(
-            build_problem(PM, POSTURES["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale)
+            build_problem(paths, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale)
         )
         repaired = solve(
-            build_problem(pm2, POSTURES["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale)
+            build_problem(pm2, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale)
         )
-        intact = solve(build_problem(PM, POSTURES["key-pinch"]))
+        intact = solve(build_problem(paths, task_postures["key-pinch"]))
         assert repaired.objective < impaired.objective and impaired.objective > intact.objective
         assert repaired.forces[repaired.problem.muscles.index(tr.donor)] > 1.0
 
 
-def test_malformed_transfer_files(tmp_path):
+def test_malformed_transfer_files(tendons, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(
         'name = "x"\nsource = "t"\n[donor]\nname = "NEW"\npcsa_source = "t"\n[donor.pcsa_cm2]\njacobson-lieber = 1.0\nruhm = 1.0\n[route]\nrecipient = "APB"\njoin_at = "nowhere"\n[[points]]\nname = "p"\nbody = "trapezium"\nposition_mm = [0, 0, 0]\nsource = "t"\n'
     )
     with pytest.raises(DataFileError, match="'route.join_at': 'nowhere' is not one of"):
-        load_transfer(bad, TENDONS)
+        load_transfer(bad, tendons)
     bad.write_text('name = "x"\nsource = "t"\n[donor]\nname = "NEW"\n')
     with pytest.raises(DataFileError, match="missing key 'donor.pcsa_cm2'"):
-        load_transfer(bad, TENDONS)
+        load_transfer(bad, tendons)
     bad.write_text("name = [")
     with pytest.raises(DataFileError, match="malformed TOML"):
-        load_transfer(bad, TENDONS)
+        load_transfer(bad, tendons)
 
 
-def test_axis_perturbation():
+def test_axis_perturbation(skeleton, tendons, paths, task_postures):
     joint, opts = parse_axis_spec("cmc_aa:offset_mm=2,toward=volar,tilt_deg=5,tilt_about=y")
-    moved = perturb_axis(SKEL, joint, **opts)
-    a0, a1 = SKEL.joint("cmc_aa"), moved.joint("cmc_aa")
+    moved = perturb_axis(skeleton, joint, **opts)
+    a0, a1 = skeleton.joint("cmc_aa"), moved.joint("cmc_aa")
     np.testing.assert_allclose(a1.point - a0.point, [2e-3, 0, 0], atol=1e-15)
     assert np.degrees(np.arccos(a0.direction @ a1.direction)) <= 5.0 + 1e-9  # a 5 deg turn about y
     assert np.linalg.norm(a1.direction) == pytest.approx(1.0)
-    pm2 = fl.compile_paths(fl.build_thumb_model(moved), TENDONS)
-    r0 = fl.lengths_and_moment_arms(PM, POSTURES["key-pinch"].q)[1]
-    r1 = fl.lengths_and_moment_arms(pm2, POSTURES["key-pinch"].q)[1]
+    pm2 = fl.compile_paths(fl.build_thumb_model(moved), tendons)
+    r0 = fl.lengths_and_moment_arms(paths, task_postures["key-pinch"].q)[1]
+    r1 = fl.lengths_and_moment_arms(pm2, task_postures["key-pinch"].q)[1]
     assert np.abs(r1[:, 1] - r0[:, 1]).max() > 1e-4  # the CMC ab-adduction moment arms change
     for spec, msg in (
         ("wrist:offset_mm=1", "Unknown joint 'wrist'"),

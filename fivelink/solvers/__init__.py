@@ -14,31 +14,15 @@ import time
 import numpy as np
 
 from ..activeset import refine
-from ..exceptions import InfeasibleLoad, SolverFailed, UnknownName
+from ..exceptions import InfeasibleLoad, SolverFailed
 from ..problem import ScaledQP, StressProblem
 from ..solution import Solution
+from .registry import BACKENDS, available_solvers, get_backend
 
 #: Backends in order of preference; the first is the default.
-SOLVERS: tuple[str, ...] = ("osqp", "clarabel", "ipopt")
+SOLVERS: tuple[str, ...] = tuple(BACKENDS)
 #: NNLS residual below which a load counts as balanced [N·mm], relative to max(1, |d|/1000).
 FEASIBILITY_TOL_NMM = 1e-7
-
-
-def get_backend(name: str):
-    """The backend function of a solver name (imported on first use)."""
-    if name == "osqp":
-        from .cvxpy_ import solve_osqp
-
-        return solve_osqp
-    if name == "clarabel":
-        from .cvxpy_ import solve_clarabel
-
-        return solve_clarabel
-    if name == "ipopt":
-        from .casadi_ import solve_ipopt
-
-        return solve_ipopt
-    raise UnknownName("solver", name, SOLVERS)
 
 
 def closest_balance(qp: ScaledQP) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +65,7 @@ def independent_rows(qp: ScaledQP) -> ScaledQP:
     diag = np.abs(np.diag(r)) if r.size else np.zeros(0)
     rank = int(np.sum(diag > 1e-10 * max(1.0, diag.max() if diag.size else 1.0)))
     rows = np.sort(perm[:rank])
-    return ScaledQP(R=qp.R[rows], d=qp.d[rows], a=qp.a, ub=qp.ub)
+    return ScaledQP(R=qp.R[rows], d=qp.d[rows], h=qp.h, ub=qp.ub)
 
 
 def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
@@ -101,8 +85,8 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
     qp = problem.scaled()
     reduced = independent_rows(qp)
     if np.max(np.abs(qp.d)) == 0.0:
-        x0, status, elapsed = np.zeros(len(qp.a)), "zero load", 0.0
-    elif reduced.R.shape[0] >= len(qp.a):
+        x0, status, elapsed = np.zeros(len(qp.h)), "zero load", 0.0
+    elif reduced.R.shape[0] >= len(qp.h):
         # as many independent equations as muscles: the forces are determined, nothing to optimize
         x0, status, elapsed = (
             np.linalg.lstsq(reduced.R, reduced.d, rcond=None)[0],
@@ -113,8 +97,7 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
         start = time.perf_counter()
         x0, status = backend(reduced)
         elapsed = time.perf_counter() - start
-    w = 1.0 / qp.a**2
-    result = refine(qp.R, qp.d, w, qp.ub, x0)
+    result = refine(qp.R, qp.d, qp.h, qp.ub, x0)
     if not result.converged:
         raise SolverFailed(
             solver,
@@ -135,3 +118,16 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
     )
     solution.check()
     return solution
+
+
+__all__ = [
+    "BACKENDS",
+    "FEASIBILITY_TOL_NMM",
+    "SOLVERS",
+    "available_solvers",
+    "check_feasible",
+    "closest_balance",
+    "get_backend",
+    "independent_rows",
+    "solve",
+]

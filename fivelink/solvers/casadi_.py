@@ -8,6 +8,7 @@ import numpy as np
 
 from ..exceptions import SolverFailed
 from ..problem import ScaledQP
+from .registry import other_solvers_hint
 
 
 @lru_cache(maxsize=16)
@@ -20,8 +21,8 @@ def _ipopt(m: int, n: int):
     p = ca.SX.sym("p", n * m + n + m)
     R = ca.reshape(p[: n * m], n, m)  # noqa: N806 (maths name)
     d = p[n * m : n * m + n]
-    a = p[n * m + n :]
-    nlp = {"x": x, "p": p, "f": ca.sumsqr(x / a), "g": R @ x - d}
+    h = p[n * m + n :]
+    nlp = {"x": x, "p": p, "f": ca.dot(h, x * x), "g": R @ x - d}
     opts = {
         "print_time": False,
         "ipopt.print_level": 0,
@@ -36,12 +37,12 @@ def _ipopt(m: int, n: int):
 
 def solve_ipopt(qp: ScaledQP) -> tuple[np.ndarray, str]:
     """IPOPT through CasADi's ``nlpsol``."""
-    m = len(qp.a)
+    m = len(qp.h)
     solver = _ipopt(m, qp.R.shape[0])
-    params = np.concatenate([qp.R.ravel(order="F"), qp.d, qp.a])
+    params = np.concatenate([qp.R.ravel(order="F"), qp.d, qp.h])
     ub = np.where(np.isfinite(qp.ub), qp.ub, np.inf)
     out = solver(x0=np.ones(m), p=params, lbx=0.0, ubx=ub, lbg=0.0, ubg=0.0)
     status = solver.stats()["return_status"]
     if status != "Solve_Succeeded":
-        raise SolverFailed("ipopt", f"status '{status}'", hint="try --solver osqp or clarabel")
+        raise SolverFailed("ipopt", f"status '{status}'", hint=other_solvers_hint("ipopt"))
     return np.asarray(out["x"]).ravel(), status

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..exceptions import SolverFailed
 from ..problem import ScaledQP
+from .registry import other_solvers_hint
 
 
 @lru_cache(maxsize=32)
@@ -21,22 +22,22 @@ def _parametrized(n: int, m: int, bounded: tuple[bool, ...]):
     x = cp.Variable(m)
     R = cp.Parameter((n, m))  # noqa: N806 (maths name)
     d = cp.Parameter(n)
-    inv_a = cp.Parameter(m, nonneg=True)
+    sqrt_h = cp.Parameter(m, nonneg=True)
     constraints = [R @ x == d, x >= 0]
     idx = [i for i, b in enumerate(bounded) if b]
     ub = cp.Parameter(len(idx)) if idx else None
     if idx:
         constraints.append(x[idx] <= ub)
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(inv_a, x))), constraints)
-    return prob, x, R, d, inv_a, ub
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(sqrt_h, x))), constraints)
+    return prob, x, R, d, sqrt_h, ub
 
 
 def _solve(qp: ScaledQP, solver: str, options: dict) -> tuple[np.ndarray, str]:
     import cvxpy as cp
 
     bounded = tuple(bool(b) for b in np.isfinite(qp.ub))
-    prob, x, R, d, inv_a, ub = _parametrized(qp.R.shape[0], qp.R.shape[1], bounded)  # noqa: N806
-    R.value, d.value, inv_a.value = qp.R, qp.d, 1.0 / qp.a
+    prob, x, R, d, sqrt_h, ub = _parametrized(qp.R.shape[0], qp.R.shape[1], bounded)  # noqa: N806
+    R.value, d.value, sqrt_h.value = qp.R, qp.d, np.sqrt(qp.h)
     if ub is not None:
         ub.value = qp.ub[np.isfinite(qp.ub)]
     try:
@@ -45,7 +46,7 @@ def _solve(qp: ScaledQP, solver: str, options: dict) -> tuple[np.ndarray, str]:
         raise SolverFailed(solver.lower(), f"{exc}") from None
     if prob.status != cp.OPTIMAL or x.value is None:
         raise SolverFailed(
-            solver.lower(), f"status '{prob.status}'", hint="try --solver clarabel or ipopt"
+            solver.lower(), f"status '{prob.status}'", hint=other_solvers_hint(solver.lower())
         )
     return np.asarray(x.value, dtype=float), str(prob.status)
 

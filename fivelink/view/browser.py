@@ -11,7 +11,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from .exceptions import FivelinkError
+from ..exceptions import FivelinkError
 
 CHROMIUM_FLAGS = (
     "--headless",

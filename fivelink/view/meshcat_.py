@@ -13,8 +13,9 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
+from ..study import Outcome
 from .arrows import rotation_y_to
-from .scene import ArrowItem, Ball, Polyline, Scene, Segment
+from .scene import ArrowItem, Ball, Polyline, Scene, Segment, build_scene
 
 #: The scene is drawn 10x enlarged (meshcat's default camera frames about a metre).
 DISPLAY_SCALE = 10.0
@@ -29,7 +30,7 @@ def _meshcat():
         import meshcat.geometry as mg
         from meshcat.path import Path
     except ImportError as exc:  # pragma: no cover - meshcat is a dependency
-        from .exceptions import FivelinkError
+        from ..exceptions import FivelinkError
 
         raise FivelinkError(f"the 3D view needs meshcat ({exc}); pip install meshcat") from None
     return meshcat, mc, mg, Path
@@ -205,11 +206,9 @@ def notebook(scene: Scene, height: int = 520):
     )
 
 
-def view(pm, result, *, live: bool = False, height: int = 520):
-    """One call for notebooks and scripts: the scene of a solved posture (a
-    :class:`~fivelink.report.PostureResult`), inline (an IPython HTML object; the default)
+def view(result: Outcome, *, live: bool = False, height: int = 520):
+    """One call for notebooks and scripts: the scene of a solved posture (an ``ok``
+    :class:`~fivelink.study.Outcome`), inline (an IPython HTML object; the default)
     or in a live meshcat viewer (``live=True``; returns the Visualizer)."""
-    from .scene import build_scene
-
-    scene = build_scene(pm, result)
+    scene = build_scene(result)
     return show(scene) if live else notebook(scene, height)

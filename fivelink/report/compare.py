@@ -7,49 +7,20 @@ for. Nothing here feeds back into the model: this is a report, not a fit.
 
 from __future__ import annotations
 
-import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from .report import PostureResult, muscle_table
+from ..io import load_paper
+from ..spec import PaperValues
+from ..study import Outcome
+from ..units import N_MM
+from .export import muscle_table
 from .tables import format_table
-from .units import N_MM
 
 #: A muscle counts as recruited above this force [N] (for a 10 N load; scaled with the load).
 RECRUIT_N = 5.0
-PAPER_FILE = Path(__file__).resolve().parent / "data" / "paper.toml"
-
-
-@dataclass(frozen=True)
-class PaperValues:
-    """The paper's published numbers (10 N load)."""
-
-    load_n: float
-    postures: tuple[str, ...]
-    muscle_forces: dict[str, tuple[float, ...]]
-    joint_forces: dict[str, tuple[float, ...]]
-    cmc_moments: tuple[float, ...]
-    cmc_ratio: tuple[float, float]
-    emg: dict[str, tuple[str, ...]]
-    source: str
-
-
-def load_paper(path: Path = PAPER_FILE) -> PaperValues:
-    """Read ``data/paper.toml``."""
-    with open(path, "rb") as fh:
-        d = tomllib.load(fh)
-    return PaperValues(
-        load_n=float(d["load_N"]),
-        postures=tuple(d["postures"]),
-        muscle_forces={k: tuple(v) for k, v in d["muscle_forces_N"].items()},
-        joint_forces={k: tuple(v) for k, v in d["joint_forces_N"].items()},
-        cmc_moments=tuple(d["joint_moments_Nmm"]["cmc"]),
-        cmc_ratio=tuple(d["claims"]["cmc_force_ratio"]),
-        emg={k: tuple(v) for k, v in d["emg_cooney"].items() if k != "source"},
-        source=d["source"],
-    )
 
 
 @dataclass(frozen=True)
@@ -76,8 +47,7 @@ class Comparison:
 
 
 def compare_paper(
-    pm,
-    results: dict[str, PostureResult | Exception],
+    results: Mapping[str, Outcome],
     load_n: float,
     paper: PaperValues | None = None,
 ) -> Comparison:
@@ -88,10 +58,10 @@ def compare_paper(
     muscles, joints, moments, ratio, compressive, emg, infeasible = [], [], [], {}, {}, {}, []
     for c, posture in enumerate(paper.postures):
         res = results.get(posture)
-        if not isinstance(res, PostureResult):
+        if res is None or not res.ok:
             infeasible.append(posture)
             continue
-        ours = muscle_table(pm, res.solution)
+        ours = muscle_table(res)
         for m, values in paper.muscle_forces.items():
             f, p = ours[m][0], values[c] * k
             muscles.append((posture, m, f, p, (f > threshold) == (p > threshold)))

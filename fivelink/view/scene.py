@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import blocks
+from .. import blocks
+from ..model import body_placements, dof_axes, point_in_world
+from ..spec import BALL_DOFS, SURFACE_NAMES
+from ..study import Outcome
+from ..units import MM, N_MM
 from .arrows import Arrow, make_arrow, nice_scale
-from .model import body_placements, dof_axes, point_in_world
-from .report import PostureResult
-from .spec import BALL_DOFS, SURFACE_NAMES
-from .units import MM, N_MM
 
 AXIS_COLOURS = {
     "cmc_fe": 0xE41A1C,
@@ -126,9 +126,11 @@ def _force_colour(fraction: float) -> int:
     return (r << 16) | (g << 8) | b
 
 
-def build_scene(pm, result: PostureResult) -> Scene:
+def build_scene(result: Outcome) -> Scene:
     """The scene of a solved posture (see module docstring)."""
-    sol, prob = result.solution, result.solution.problem
+    pm = result.paths
+    sol = result.solved()
+    prob = sol.problem
     thumb = pm.thumb
     skel = thumb.skeleton
     placements = body_placements(thumb, prob.q)

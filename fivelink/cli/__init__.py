@@ -1,0 +1,49 @@
+"""The ``fivelink`` command line: ``main(argv) -> int``, one module per command group
+(``data``, ``solve``, ``plot``, ``view``) and the shared parsing in ``args``. Errors are one
+line on stderr and exit code 1. cvxpy, scipy.optimize, matplotlib and meshcat are imported only
+by the commands that need them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ..exceptions import FivelinkError
+from . import data, plot, solve, view
+from .args import Parser, parse_angles, parse_load, parse_without
+
+#: Command groups, in the order of ``fivelink --help``.
+COMMANDS = (data, solve, plot, view)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every command."""
+    parser = Parser(
+        prog="fivelink",
+        description="Static musculoskeletal optimization of the thumb (virtual five-link model).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for group in COMMANDS:
+        group.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return int(args.func(args))
+    except FivelinkError as exc:
+        sys.stderr.write(f"fivelink: error: {exc}\n")
+        return 1
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    raise SystemExit(main())
+
+
+__all__ = ["build_parser", "entry", "main", "parse_angles", "parse_load", "parse_without"]

@@ -1,0 +1,243 @@
+"""Shared command-line parsing: the data, posture and solve options, and the study a command
+line describes (its scenarios, postures and load). Parsing errors are
+:class:`~fivelink.exceptions.FivelinkError` with one line naming the problem and the choices."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+
+from .. import io
+from ..criteria import CRITERIA, DEFAULT_CRITERION
+from ..exceptions import InvalidValue, UnknownName, UsageError
+from ..resources import DEFAULT_MODEL
+from ..solvers.registry import BACKENDS
+from ..spec import JOINT_NAMES, MP_AXIS_ORDERS, PCSA_SETS
+
+SOLVERS = tuple(BACKENDS)
+#: The paper's posture order, used when listing the shipped postures.
+PAPER_ORDER = ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line and exit code 1."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def parse_angles(text: str | None) -> dict[str, float]:
+    """Parse ``cmc_fe=10,ip_fe=20`` into {joint: deg}."""
+    if not text:
+        return {}
+    out: dict[str, float] = {}
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise InvalidValue(
+                f"--angles: expected joint=deg, got '{item}' (joints: {', '.join(JOINT_NAMES)})"
+            )
+        if name not in JOINT_NAMES:
+            raise UnknownName("joint", name, JOINT_NAMES)
+        try:
+            deg = float(value)
+        except ValueError:
+            raise InvalidValue(f"--angles: {name}='{value}' is not a number") from None
+        if not math.isfinite(deg):
+            raise InvalidValue(f"--angles: {name}={value} is not a finite number")
+        out[name] = deg
+    return out
+
+
+def add_data_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--model", default=DEFAULT_MODEL, help="skeleton: a name in models/ or a .toml path"
+    )
+    p.add_argument("--models-dir", default=None, help="directory of skeleton files")
+    p.add_argument("--tendons", default=None, metavar="DIR", help="directory of tendon files")
+    p.add_argument("--postures", default=None, metavar="DIR", help="directory of posture files")
+    p.add_argument(
+        "--mp-order",
+        choices=MP_AXIS_ORDERS,
+        default=None,
+        help="MP axis order (default: the model file's)",
+    )
+    p.add_argument("--pcsa-set", choices=PCSA_SETS, default=PCSA_SETS[0], help="PCSA data set")
+
+
+def add_posture_options(p: argparse.ArgumentParser, required: bool = False) -> None:
+    p.add_argument(
+        "posture",
+        nargs=None if required else "?",
+        help="posture name (see `fivelink postures`) or .toml path",
+    )
+    p.add_argument(
+        "--angles", default=None, help="override or define angles [deg]: cmc_fe=10,ip_fe=20"
+    )
+    p.add_argument(
+        "--allow-out-of-range", action="store_true", help="accept angles outside the joint ranges"
+    )
+
+
+def skeleton_of(args):
+    return io.load_skeleton(args.model, args.models_dir, args.mp_order)
+
+
+def posture_q(args, skeleton):
+    """(posture name, posture or None, q [rad]) from the positional posture and --angles."""
+    from ..model import q_from_angles
+
+    angles = parse_angles(args.angles)
+    posture = None
+    if args.posture:
+        posture = io.load_posture(args.posture, args.postures, skeleton)
+    elif not angles:
+        raise InvalidValue(
+            "give a posture name or --angles (postures: "
+            + ", ".join(io.available("postures", args.postures))
+            + ")"
+        )
+    q = q_from_angles(
+        skeleton,
+        angles,
+        base=posture.angles if posture else None,
+        degrees=True,
+        allow_out_of_range=args.allow_out_of_range,
+    )
+    name = posture.name if posture else "custom"
+    if posture and angles:
+        name += " (angles overridden)"
+    return name, posture, q
+
+
+def parse_load(text: str) -> float:
+    """--load [N]: a finite, non-negative number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InvalidValue(f"--load: '{text}' is not a number of newtons") from None
+    if not math.isfinite(value) or value < 0:
+        raise InvalidValue(f"--load must be a finite, non-negative number of newtons, got {text}")
+    return value
+
+
+def parse_without(text: str | None, names: Sequence[str]) -> tuple[str, ...]:
+    """--without FPL,APB: muscles that produce no force."""
+    if not text:
+        return ()
+    out = tuple(n.strip() for n in text.split(",") if n.strip())
+    for n in out:
+        if n not in names:
+            raise UnknownName("muscle", n, names)
+    return out
+
+
+def add_solve_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--load", default="10", help="load magnitude [N] (default 10)")
+    p.add_argument(
+        "--solver",
+        choices=tuple(BACKENDS),
+        default=SOLVERS[0],
+        help="optimization backend: "
+        + "; ".join(f"{n} = {b.description}" for n, b in BACKENDS.items()),
+    )
+    p.add_argument(
+        "--criterion",
+        choices=tuple(CRITERIA),
+        default=DEFAULT_CRITERION,
+        help="what the muscle forces minimize: "
+        + "; ".join(f"{n} = {c.description}" for n, c in CRITERIA.items()),
+    )
+    p.add_argument(
+        "--sigma-max", type=float, default=None, help="optional maximum muscle stress [N/cm^2]"
+    )
+    p.add_argument("--without", default=None, help="muscles that produce no force: FPL,APB")
+    p.add_argument("--palsy", default=None, help="nerve-palsy preset: low-median, ulnar, radial")
+    p.add_argument(
+        "--transfer",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="tendon transfer file (repeatable)",
+    )
+    p.add_argument(
+        "--axis",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="move/tilt a hinge axis: cmc_aa:offset_mm=2,toward=volar,tilt_deg=5,tilt_about=y (repeatable)",
+    )
+
+
+def sorted_postures(args, skeleton, names=None):
+    names = list(names) if names else io.available("postures", args.postures)
+    postures = [io.load_posture(n, args.postures, skeleton) for n in names]
+    if set(names) <= set(PAPER_ORDER):
+        postures.sort(key=lambda p: PAPER_ORDER.index(p.name))
+    return postures
+
+
+def scenarios_of(args, tendons):
+    """The scenarios a command line asks for: intact, and impaired / repaired for a what-if."""
+    from .. import whatif
+    from ..study import Scenario, whatif_scenarios
+
+    names = [t.name for t in tendons]
+    axes = [whatif.parse_axis_spec(spec) for spec in args.axis]
+    seen = set()
+    for f in args.transfer:
+        if f in seen:
+            raise InvalidValue(f"--transfer {f} is given twice")
+        seen.add(f)
+    transfers = [io.load_transfer(f, tendons) for f in args.transfer]
+    base = Scenario(criterion=args.criterion, sigma_max=args.sigma_max, pcsa_set=args.pcsa_set)
+    return whatif_scenarios(
+        tendons,
+        without=parse_without(args.without, names),
+        palsy=args.palsy,
+        transfers=transfers,
+        axes=axes,
+        base=base,
+    )
+
+
+def run_study(args, skeleton, postures, load, q=None):
+    """The study of a command line: its scenarios over ``postures`` at ``load`` [N]."""
+    from ..study import run
+
+    tendons = io.load_tendons(args.tendons)
+    return run(
+        skeleton,
+        tendons,
+        postures,
+        scenarios=scenarios_of(args, tendons),
+        loads=(load,),
+        solver=args.solver,
+        q=q,
+        allow_out_of_range=getattr(args, "allow_out_of_range", False),
+    )
+
+
+def one_posture(args, verb: str):
+    """The study of one posture for ``solve`` and ``view``: (study, posture, load)."""
+    skeleton = skeleton_of(args)
+    load = parse_load(args.load)
+    _name, posture, q = posture_q(args, skeleton)
+    if posture is None:
+        raise InvalidValue(
+            f"{verb} needs a posture (it gives the load); --angles only overrides its angles"
+        )
+    return run_study(args, skeleton, [posture], load, q=q), posture, load
+
+
+def compiled_paths(skeleton, tendons):
+    """The compiled intact model."""
+    from ..model import build_thumb_model
+    from ..paths import compile_paths
+
+    return compile_paths(build_thumb_model(skeleton), tendons)

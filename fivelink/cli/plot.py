@@ -1,0 +1,63 @@
+"""``fivelink plot``: moment arms against joint angle, muscle forces as bars."""
+
+from __future__ import annotations
+
+from .. import io
+from .args import (
+    Parser,
+    add_data_options,
+    add_solve_options,
+    compiled_paths,
+    parse_load,
+    parse_without,
+    run_study,
+    skeleton_of,
+    sorted_postures,
+)
+
+
+def cmd_plot(args) -> int:
+    from ..report import plots
+
+    skeleton = skeleton_of(args)
+    if args.what == "moment-arms":
+        pm = compiled_paths(skeleton, io.load_tendons(args.tendons))
+        muscles = parse_without(args.muscle, pm.names) if args.muscle else None
+        base = (
+            io.load_posture(args.posture_name, args.postures, skeleton).q
+            if args.posture_name
+            else None
+        )
+        plots.plot_moment_arms(pm, muscles, base, path=args.output)
+    else:
+        load = parse_load(args.load)
+        study = run_study(args, skeleton, sorted_postures(args, skeleton, args.names), load)
+        plots.plot_forces(study.of(-1), path=args.output, stress=args.stress)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``plot`` to the subparsers ``sub``."""
+    p = sub.add_parser("plot", help="figures: moment-arms | forces (PNG, SVG or PDF by extension)")
+    plot_sub = p.add_subparsers(dest="what", required=True, parser_class=Parser)
+    pa = plot_sub.add_parser(
+        "moment-arms", help="moment arm [mm] of each muscle against each hinge angle [deg]"
+    )
+    add_data_options(pa)
+    pa.add_argument("--muscle", default=None, help="muscles to draw: FPL,EPL (default: all)")
+    pa.add_argument(
+        "--posture",
+        dest="posture_name",
+        default=None,
+        help="hold the other angles at this posture (default: reference)",
+    )
+    pa.add_argument("-o", "--output", required=True, help="output file")
+    pa.set_defaults(func=cmd_plot)
+    pf = plot_sub.add_parser("forces", help="muscle forces [N] per posture as bars")
+    add_data_options(pf)
+    add_solve_options(pf)
+    pf.add_argument("names", nargs="*", help="postures (default: all)")
+    pf.add_argument("--stress", action="store_true", help="plot stress [N/cm^2] instead of force")
+    pf.add_argument("-o", "--output", required=True, help="output file")
+    pf.set_defaults(func=cmd_plot)

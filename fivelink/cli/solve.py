@@ -1,0 +1,83 @@
+"""Commands that solve: ``solve`` (one posture), ``report`` (Tables 1-3) and
+``compare-paper``."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from ..report import (
+    compare_paper,
+    format_comparison,
+    format_report,
+    format_result,
+    format_scenarios,
+    result_to_csv,
+    result_to_dict,
+)
+from .args import (
+    add_data_options,
+    add_posture_options,
+    add_solve_options,
+    one_posture,
+    parse_load,
+    run_study,
+    skeleton_of,
+    sorted_postures,
+)
+
+
+def cmd_solve(args) -> int:
+    study, posture, load = one_posture(args, "solve")
+    if len(study.scenarios) > 1 and not (args.json or args.csv):
+        print(format_scenarios(study, load))
+        return 0
+    res = study.of(-1)[posture.name].raise_for_status()
+    if args.json:
+        print(json.dumps(result_to_dict(res), indent=2))
+    elif args.csv:
+        sys.stdout.write(result_to_csv(res))
+    else:
+        print(format_result(res))
+    return 0
+
+
+def cmd_report(args) -> int:
+    skeleton = skeleton_of(args)
+    load = parse_load(args.load)
+    study = run_study(args, skeleton, sorted_postures(args, skeleton), load)
+    if len(study.scenarios) > 1:
+        print(format_scenarios(study, load))
+    else:
+        print(format_report(study.of(0), load))
+    return 0
+
+
+def cmd_compare(args) -> int:
+    skeleton = skeleton_of(args)
+    load = parse_load(args.load)
+    study = run_study(args, skeleton, sorted_postures(args, skeleton), load)
+    print(format_comparison(compare_paper(study.of(-1), load)))
+    return 0
+
+
+def register(sub) -> None:
+    """Add the solving commands to the subparsers ``sub``."""
+    p = sub.add_parser("solve", help="muscle forces [N] and joint reactions of one posture")
+    add_data_options(p)
+    add_posture_options(p, required=True)
+    add_solve_options(p)
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print JSON")
+    fmt.add_argument("--csv", action="store_true", help="print CSV")
+    p.set_defaults(func=cmd_solve)
+    p = sub.add_parser("report", help="Tables 1-3 of the paper for the four postures")
+    add_data_options(p)
+    add_solve_options(p)
+    p.set_defaults(func=cmd_report)
+    p = sub.add_parser(
+        "compare-paper", help="our Tables 1-3 next to the paper's, with the recruitment check"
+    )
+    add_data_options(p)
+    add_solve_options(p)
+    p.set_defaults(func=cmd_compare)

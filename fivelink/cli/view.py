@@ -1,0 +1,71 @@
+"""``fivelink view``: the 3D scene of a solved posture, live (meshcat) or as a page / PNG."""
+
+from __future__ import annotations
+
+from .args import add_data_options, add_posture_options, add_solve_options, one_posture
+
+
+def cmd_view(args) -> int:
+    from ..view import meshcat_ as viz
+    from ..view.scene import build_scene
+
+    study, posture, _load = one_posture(args, "view")
+    scene = build_scene(study.of(-1)[posture.name].raise_for_status())
+
+    scales = (
+        f"force arrows 1 mm = {scene.force_scale_n_per_mm:g} N, moment arrows 1 mm = "
+        f"{scene.moment_scale_nmm_per_mm:g} N·mm, load 1 mm = {scene.load_scale_n_per_mm:g} N"
+    )
+    if args.html or args.png:
+        import tempfile
+        from pathlib import Path
+
+        html_path = Path(args.html) if args.html else Path(tempfile.mkdtemp()) / "scene.html"
+        viz.write_html(scene, html_path)
+        if args.html:
+            print(f"wrote {html_path} ({scales})")
+        if args.png:
+            from ..view.browser import screenshot
+
+            print(f"wrote {screenshot(html_path, args.png)}")
+        return 0
+    vis = viz.show(scene)
+    print(f"meshcat: {vis.url()}   ({scales})")
+    if not args.no_browser:
+        import webbrowser
+
+        webbrowser.open(vis.url())
+    import time
+
+    try:
+        if args.seconds is None:
+            print("serving; press Ctrl-C to stop")
+            while True:
+                time.sleep(3600)
+        time.sleep(args.seconds)
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``view`` to the subparsers ``sub``."""
+    p = sub.add_parser(
+        "view", help="3D scene: bones, axes, tendons, load and joint reactions (meshcat)"
+    )
+    add_data_options(p)
+    add_posture_options(p, required=True)
+    add_solve_options(p)
+    p.add_argument(
+        "--html", default=None, metavar="FILE", help="write a self-contained page (no server)"
+    )
+    p.add_argument(
+        "--png", default=None, metavar="FILE", help="render a screenshot with headless Chromium"
+    )
+    p.add_argument(
+        "--no-browser", action="store_true", help="do not open a browser on the live viewer"
+    )
+    p.add_argument(
+        "--seconds", type=float, default=None, help="serve the live viewer this long, then exit"
+    )
+    p.set_defaults(func=cmd_view)

@@ -1,0 +1,56 @@
+"""Posture files (``postures/<name>.toml``): joint angles and the load."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..spec import BODY_NAMES, JOINT_NAMES, Load, Posture, Skeleton
+from ..units import DEG, MM
+from .skeleton import load_skeleton
+from .toml import Table, read_toml, resolve
+
+
+def load_posture(
+    name_or_path: str | Path, directory: str | Path | None = None, skeleton: Skeleton | None = None
+) -> Posture:
+    """Load a task posture (``postures/<name>.toml``). Landmark names in the load are looked up
+    in ``skeleton`` (default: the default model)."""
+    path = resolve("postures", name_or_path, directory)
+    root = Table(path, read_toml(path))
+    at = root.table("angles_deg")
+    angles = {j: at.number(j) * DEG for j in JOINT_NAMES}
+    extra = set(at.data) - set(JOINT_NAMES)
+    if extra:
+        raise at.fail(sorted(extra)[0], f"unknown joint; valid: {', '.join(JOINT_NAMES)}")
+    load = None
+    if root.has("load"):
+        lt = root.table("load")
+        body = lt.str("body", BODY_NAMES)
+        if lt.has("landmark"):
+            skel = skeleton or load_skeleton()
+            lname = lt.str("landmark")
+            if lname not in skel.landmarks:
+                raise lt.fail(
+                    "landmark",
+                    f"unknown landmark '{lname}'; valid: {', '.join(sorted(skel.landmarks))}",
+                )
+            mark = skel.landmarks[lname]
+            if mark.body != body:
+                raise lt.fail("landmark", f"landmark '{lname}' is on {mark.body}, not {body}")
+            point = mark.position
+        else:
+            point = lt.vector("point_mm") * MM
+        load = Load(
+            body=body,
+            point=point,
+            direction=lt.vector("direction", unit=True),
+            source=lt.str("source"),
+        )
+    return Posture(
+        name=root.str("name"),
+        angles=angles,
+        load=load,
+        description=root.str("description", default=""),
+        angles_source=root.str("angles_source"),
+        path=str(path),
+    )

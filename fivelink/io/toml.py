@@ -1,0 +1,137 @@
+"""The one table reader every data file goes through: typed access to TOML tables whose
+errors name the file and the key, and the lookup of shipped data files by name."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DataFileError, UnknownName
+from ..resources import data_dir
+
+UNIT_TOL = 1e-4  #: a direction whose norm differs from 1 by more than this is an error
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file, reporting syntax errors as :class:`DataFileError`."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise DataFileError(path, "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DataFileError(path, f"malformed TOML: {exc}") from None
+
+
+class Table:
+    """Typed, validated access to one TOML table, errors naming file and key."""
+
+    def __init__(self, path: Path, data: dict[str, Any], prefix: str = "") -> None:
+        self.path, self.data, self.prefix = path, data, prefix
+
+    def _key(self, key: str) -> str:
+        return f"{self.prefix}{key}"
+
+    def fail(self, key: str, msg: str) -> DataFileError:
+        return DataFileError(self.path, f"key '{self._key(key)}': {msg}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def get(self, key: str) -> Any:
+        if key not in self.data:
+            raise DataFileError(self.path, f"missing key '{self._key(key)}'")
+        return self.data[key]
+
+    def table(self, key: str) -> Table:
+        value = self.get(key)
+        if not isinstance(value, dict):
+            raise self.fail(key, "expected a table")
+        return Table(self.path, value, f"{self._key(key)}.")
+
+    def tables(self, key: str) -> list[Table]:
+        value = self.get(key)
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.fail(key, "expected an array of tables ([[...]])")
+        return [Table(self.path, v, f"{self._key(key)}[{i}].") for i, v in enumerate(value)]
+
+    def str(
+        self, key: str, choices: Iterable[str] | None = None, default: str | None = None
+    ) -> str:
+        if default is not None and key not in self.data:
+            return default
+        value = self.get(key)
+        if not isinstance(value, str) or not value.strip():
+            raise self.fail(key, "expected a non-empty string")
+        if choices is not None and value not in choices:
+            raise self.fail(key, f"'{value}' is not one of {', '.join(choices)}")
+        return value
+
+    def str_list(self, key: str) -> tuple[str, ...]:
+        value = self.get(key)
+        if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+            raise self.fail(key, "expected a non-empty list of strings")
+        return tuple(value)
+
+    def number(self, key: str, positive: bool = False) -> float:
+        value = self.get(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f"expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.fail(key, f"expected a finite number, got {value}")
+        if positive and value <= 0.0:
+            raise self.fail(key, f"must be > 0, got {value:g}")
+        return value
+
+    def vector(self, key: str, n: int = 3, unit: bool = False) -> np.ndarray:
+        value = self.get(key)
+        if (
+            not isinstance(value, list)
+            or len(value) != n
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
+            raise self.fail(key, f"expected a list of {n} numbers, got {value!r}")
+        vec = np.array(value, dtype=float)
+        if not np.all(np.isfinite(vec)):
+            raise self.fail(key, f"expected finite numbers, got {value!r}")
+        if unit:
+            norm = float(np.linalg.norm(vec))
+            if abs(norm - 1.0) > UNIT_TOL:
+                raise self.fail(key, f"direction must be a unit vector, its norm is {norm:.6g}")
+            vec = vec / norm
+        return vec
+
+
+def resolve(kind: str, name_or_path: str | Path, directory: str | Path | None = None) -> Path:
+    """Path of a data file given its name (looked up in ``directory`` or the shipped one) or
+    its path."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" and candidate.is_file():
+        return candidate
+    if candidate.is_dir():  # a directory holding exactly one file of this kind
+        files = sorted(candidate.glob("*.toml"))
+        if len(files) == 1:
+            return files[0]
+        raise DataFileError(
+            candidate,
+            f"expected one {kind} file (*.toml) in the directory, found {len(files)}: {', '.join(f.name for f in files) or 'none'}",
+        )
+    base = Path(directory) if directory is not None else data_dir(kind)
+    path = base / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise UnknownName(kind.rstrip("s"), str(name_or_path), available(kind, directory))
+    return path
+
+
+def available(kind: str, directory: str | Path | None = None) -> list[str]:
+    """Names of the data files of a kind in ``directory`` (default: the shipped one)."""
+    base = Path(directory) if directory is not None else data_dir(kind)
+    if not base.is_dir():
+        raise DataFileError(base, f"{kind} directory not found")
+    return sorted(p.stem for p in base.glob("*.toml"))

@@ -1,0 +1,93 @@
+"""Tendon-transfer files (``transfers/<name>.toml``): a donor unit, its PCSA and pulley
+points, and the recipient whose path it takes over."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..exceptions import DataFileError
+from ..spec import BODY_NAMES, PCSA_SETS, Block, ControlPoint, Tendon, Transfer
+from ..units import CM2, MM
+from .toml import Table, available, read_toml, resolve
+
+
+def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
+    """Read a transfer file, or a shipped one by name (``transfers/<name>.toml``); errors
+    name the file and key."""
+    path = Path(path)
+    if not path.suffix and not path.exists():
+        path = resolve("transfers", str(path)) if str(path) in available("transfers") else path
+    root = Table(path, read_toml(path))
+    donor_t = root.table("donor")
+    donor = donor_t.str("name")
+    names = [t.name for t in tendons]
+    existing = donor in names
+    if existing:
+        src = tendons[names.index(donor)]
+        pcsa = dict(src.pcsa)
+        pcsa_source = f"the donor's own PCSA ({src.name})"
+    else:
+        pt = donor_t.table("pcsa_cm2")
+        pcsa = {s: pt.number(s, positive=True) * CM2 for s in PCSA_SETS}
+        pcsa_source = donor_t.str("pcsa_source")
+    route = root.table("route")
+    recipient = route.str("recipient", names)
+    rec = tendons[names.index(recipient)]
+    join_at = route.str("join_at", [p.name for p in rec.points])
+    points = []
+    for pt in root.tables("points"):
+        points.append(
+            ControlPoint(
+                name=pt.str("name"),
+                body=pt.str("body", BODY_NAMES),
+                position=pt.vector("position_mm") * MM,
+                source=pt.str("source"),
+            )
+        )
+    clash = {p.name for p in points} & {p.name for p in rec.points}
+    if clash:
+        raise DataFileError(
+            path, f"key 'points': names {sorted(clash)} are already control points of {recipient}"
+        )
+    recipient_tail(rec, join_at, path)  # validates that the join point can start a tail
+    return Transfer(
+        name=root.str("name"),
+        description=root.str("description", default=""),
+        donor=donor,
+        donor_is_existing=existing,
+        pcsa=pcsa,
+        pcsa_source=pcsa_source,
+        points=tuple(points),
+        recipient=recipient,
+        join_at=join_at,
+        source=root.str("source"),
+        path=str(path),
+    )
+
+
+def recipient_tail(rec: Tendon, join_at: str, path) -> list[Block]:
+    """The recipient's blocks distal of ``join_at`` (an A block containing it is cut there)."""
+    tail, started = [], False
+    for b in rec.blocks:
+        if started:
+            tail.append(b)
+        elif join_at in b.points:
+            k = b.points.index(join_at)
+            if k == len(b.points) - 1:
+                started = True  # the join point ends this block; the next ones follow
+            elif b.kind == "A":
+                tail.append(dataclasses.replace(b, points=b.points[k:]))
+                started = True
+            elif k == 0:
+                tail.append(b)
+                started = True
+            else:
+                raise DataFileError(
+                    path,
+                    f"key 'route.join_at': '{join_at}' lies inside a {b.kind} block of {rec.name}",
+                )
+    if not started:
+        raise DataFileError(path, f"key 'route.join_at': '{join_at}' is not on {rec.name}'s path")
+    return tail

@@ -1,0 +1,356 @@
+"""The study layer: scenarios (named sets of model edits), and running them over postures and
+loads into one outcome record per (scenario, posture, load).
+
+The pipeline below is the only place that strings the core together::
+
+    Scenario.apply(skeleton, tendons) -> compile_paths -> build_problem -> solve -> joint_reactions
+
+Every :class:`Outcome` carries the compiled paths it was solved on, so a result and its model
+cannot be mismatched; ``ok`` tells a solved posture from one that no admissible muscle forces
+balance, whose ``diagnosis`` names the unbalanced DOFs and the smallest residual.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import whatif
+from .criteria import DEFAULT_CRITERION
+from .exceptions import FivelinkError, InfeasibleLoad, UnknownName
+from .model import build_thumb_model
+from .paths import PathModel, compile_paths
+from .problem import build_problem
+from .reactions import JointReaction, joint_reactions
+from .solution import Solution
+from .solvers import SOLVERS, solve
+from .spec import PCSA_SETS, Posture, Skeleton, Tendon, Transfer
+
+# --------------------------------------------------------------------------- scenarios
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named set of edits of the intact model, and how its forces are found.
+
+    Attributes:
+        label: Column title ("intact", "low-median palsy", ...).
+        without: Paralysed muscles (no force).
+        pcsa_scale: Muscle -> kept fraction of its PCSA (a unit that lost a head: 0.5).
+        transfers: Tendon transfers applied to the tendon set.
+        axes: Hinge-axis perturbations, (joint, options of :func:`whatif.perturb_axis`).
+        criterion: Name in :data:`fivelink.criteria.CRITERIA`.
+        sigma_max: Optional maximum muscle stress [N/cm^2].
+        pcsa_set: One of ``PCSA_SETS``.
+    """
+
+    label: str = "intact"
+    without: tuple[str, ...] = ()
+    pcsa_scale: Mapping[str, float] = field(default_factory=dict)
+    transfers: tuple[Transfer, ...] = ()
+    axes: tuple[tuple[str, Mapping[str, object]], ...] = ()
+    criterion: str = DEFAULT_CRITERION
+    sigma_max: float | None = None
+    pcsa_set: str = PCSA_SETS[0]
+
+    def skeleton(self, skeleton: Skeleton) -> Skeleton:
+        """The skeleton with this scenario's axis perturbations."""
+        for joint, opts in self.axes:
+            skeleton = whatif.perturb_axis(skeleton, joint, **opts)  # type: ignore[arg-type]
+        return skeleton
+
+    def tendons(self, tendons: Sequence[Tendon]) -> tuple[Tendon, ...]:
+        """The tendon set with this scenario's transfers."""
+        return whatif.apply_transfers(tendons, self.transfers) if self.transfers else tuple(tendons)
+
+
+def whatif_scenarios(
+    tendons: Sequence[Tendon],
+    *,
+    without: Sequence[str] = (),
+    palsy: str | None = None,
+    transfers: Sequence[Transfer] = (),
+    axes: Sequence[tuple[str, Mapping[str, object]]] = (),
+    base: Scenario | None = None,
+) -> list[Scenario]:
+    """The intact thumb and, for a what-if, the impaired one and the one repaired by
+    ``transfers`` (a donor that is one of the model's muscles is no longer paralysed there: it
+    now drives the recipient's path).
+
+    Args:
+        tendons: The intact tendon set (gives the valid muscle names).
+        without: Paralysed muscles.
+        palsy: A nerve-palsy preset (:func:`fivelink.io.palsies`), combined with ``without``.
+        transfers: Tendon transfers of the repaired thumb.
+        axes: Hinge-axis perturbations, (joint, options).
+        base: Solve settings (criterion, sigma_max, PCSA set) shared by all scenarios.
+    """
+    from .io import palsy as load_palsy
+
+    base = base or Scenario()
+    names = [t.name for t in tendons]
+    for n in without:
+        if n not in names:
+            raise UnknownName("muscle", n, names)
+    removed = tuple(dict.fromkeys(without))
+    scale: dict[str, float] = {}
+    label = []
+    if palsy:
+        pal = load_palsy(palsy)
+        removed = tuple(dict.fromkeys((*pal.remove, *removed)))
+        scale = dict(pal.pcsa_scale)
+        label.append(f"{palsy} palsy")
+    if without:
+        label.append("without " + ",".join(without))
+    label += [f"{joint} moved" for joint, _ in axes]
+    scale = {m: v for m, v in scale.items() if m not in removed}
+    intact = replace(base, label="intact", without=(), pcsa_scale={}, transfers=(), axes=())
+    out = [intact]
+    if removed or scale or axes:
+        out.append(
+            replace(
+                intact, label="; ".join(label), without=removed, pcsa_scale=scale, axes=tuple(axes)
+            )
+        )
+    if transfers:
+        donors = {t.donor for t in transfers if t.donor_is_existing}
+        out.append(
+            replace(
+                intact,
+                label=("; ".join(label) + " + " if label else "")
+                + " + ".join(t.name for t in transfers),
+                without=tuple(m for m in removed if m not in donors),
+                pcsa_scale=scale,
+                axes=tuple(axes),
+                transfers=tuple(transfers),
+            )
+        )
+    return out
+
+
+# --------------------------------------------------------------------------- outcomes
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One (scenario, posture, load): solved, or why not.
+
+    Attributes:
+        scenario: The scenario's label.
+        posture: Posture name.
+        load_n: Load magnitude [N].
+        paths: The compiled model it was solved on.
+        solution: Muscle forces and multipliers (None when not ``ok``).
+        reactions: CMC, MP and IP reactions (empty when not ``ok``).
+        diagnosis: Why no admissible forces balance the load (None when ``ok``).
+    """
+
+    scenario: str
+    posture: str
+    load_n: float
+    paths: PathModel
+    solution: Solution | None = None
+    reactions: Mapping[str, JointReaction] = field(default_factory=dict)
+    diagnosis: InfeasibleLoad | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Solved (forces balance the load and passed every check)."""
+        return self.solution is not None
+
+    @property
+    def name(self) -> str:
+        """The posture's name."""
+        return self.posture
+
+    def solved(self) -> Solution:
+        """The solution; raises the diagnosis when the load could not be balanced."""
+        if self.solution is None:
+            raise self.diagnosis or FivelinkError(f"'{self.posture}' was not solved")
+        return self.solution
+
+    def forces(self) -> dict[str, float]:
+        """Force [N] of every muscle of the model (removed ones at 0)."""
+        sol = self.solved()
+        return {
+            n: float(sol.forces[sol.problem.muscles.index(n)]) if n in sol.problem.muscles else 0.0
+            for n in self.paths.names
+        }
+
+    def raise_for_status(self) -> Outcome:
+        """Self when ``ok``; else raise the diagnosis."""
+        self.solved()
+        return self
+
+
+#: Kept for the README's name: a solved posture is an ``ok`` outcome.
+PostureResult = Outcome
+
+
+def solve_posture(
+    paths: PathModel,
+    posture: Posture,
+    *,
+    scenario: Scenario | None = None,
+    load_n: float = 10.0,
+    solver: str = SOLVERS[0],
+    q: np.ndarray | None = None,
+    allow_out_of_range: bool = False,
+) -> Outcome:
+    """Build, solve and compute the reactions of one posture on compiled ``paths`` (the
+    scenario's model edits already applied to them). A load that cannot be balanced gives an
+    outcome with ``ok = False``; every other error raises."""
+    sc = scenario or Scenario()
+    problem = build_problem(
+        paths,
+        posture,
+        q=q,
+        load_n=load_n,
+        pcsa_set=sc.pcsa_set,
+        sigma_max=sc.sigma_max,
+        without=sc.without,
+        pcsa_scale=sc.pcsa_scale,
+        allow_out_of_range=allow_out_of_range,
+        criterion=sc.criterion,
+        provenance={"scenario": sc.label},
+    )
+    try:
+        solution = solve(problem, solver)
+    except InfeasibleLoad as exc:
+        return Outcome(sc.label, posture.name, problem.load_n, paths, diagnosis=exc)
+    return Outcome(
+        sc.label, posture.name, problem.load_n, paths, solution, joint_reactions(paths, solution)
+    )
+
+
+def compile_scenario(
+    scenario: Scenario, skeleton: Skeleton, tendons: Sequence[Tendon]
+) -> PathModel:
+    """The compiled model of a scenario (its axis perturbations and transfers applied)."""
+    return compile_paths(build_thumb_model(scenario.skeleton(skeleton)), scenario.tendons(tendons))
+
+
+@dataclass(frozen=True)
+class Study:
+    """Outcomes of scenarios x postures x loads, in that nesting order."""
+
+    scenarios: tuple[Scenario, ...]
+    postures: tuple[str, ...]
+    loads: tuple[float, ...]
+    outcomes: tuple[Outcome, ...]
+
+    def of(self, scenario: str | int = 0, load_n: float | None = None) -> dict[str, Outcome]:
+        """posture -> outcome of one scenario (label or index) at one load (default: first)."""
+        label = self.scenarios[scenario].label if isinstance(scenario, int) else scenario
+        load = self.loads[0] if load_n is None else load_n
+        return {o.posture: o for o in self.outcomes if o.scenario == label and o.load_n == load}
+
+
+def run(
+    skeleton: Skeleton,
+    tendons: Sequence[Tendon],
+    postures: Sequence[Posture],
+    *,
+    scenarios: Sequence[Scenario] | None = None,
+    loads: Sequence[float] = (10.0,),
+    solver: str = SOLVERS[0],
+    q: np.ndarray | None = None,
+    allow_out_of_range: bool = False,
+) -> Study:
+    """Every scenario (default: the intact thumb) on every posture at every load [N]; the
+    model of each scenario is compiled once (scenarios with the same edits share it)."""
+    scenarios = tuple(scenarios or (Scenario(),))
+    compiled: dict[tuple, PathModel] = {}
+    outcomes = []
+    for sc in scenarios:
+        key = (
+            tuple((j, tuple(sorted(o.items()))) for j, o in sc.axes),
+            tuple((t.name, t.path) for t in sc.transfers),
+        )
+        if key not in compiled:
+            compiled[key] = compile_scenario(sc, skeleton, tendons)
+        for posture in postures:
+            for load in loads:
+                outcomes.append(
+                    solve_posture(
+                        compiled[key],
+                        posture,
+                        scenario=sc,
+                        load_n=load,
+                        solver=solver,
+                        q=q,
+                        allow_out_of_range=allow_out_of_range,
+                    )
+                )
+    return Study(
+        scenarios, tuple(p.name for p in postures), tuple(float(x) for x in loads), tuple(outcomes)
+    )
+
+
+# ------------------------------------------------------------- the README's one-posture API
+
+
+def run_posture(
+    pm: PathModel,
+    posture: Posture,
+    *,
+    q: np.ndarray | None = None,
+    load_n: float = 10.0,
+    solver: str = SOLVERS[0],
+    pcsa_set: str = PCSA_SETS[0],
+    sigma_max: float | None = None,
+    without: Sequence[str] = (),
+    pcsa_scale: Mapping[str, float] | None = None,
+    allow_out_of_range: bool = False,
+    criterion: str = DEFAULT_CRITERION,
+) -> Outcome:
+    """Solve one posture on ``pm``; raises :class:`InfeasibleLoad` when the load cannot be
+    balanced (use :func:`solve_posture` or :func:`run` to get it as an outcome instead)."""
+    sc = Scenario(
+        label="custom" if (without or pcsa_scale) else "intact",
+        without=tuple(without),
+        pcsa_scale=dict(pcsa_scale or {}),
+        criterion=criterion,
+        sigma_max=sigma_max,
+        pcsa_set=pcsa_set,
+    )
+    out = solve_posture(
+        pm,
+        posture,
+        scenario=sc,
+        load_n=load_n,
+        solver=solver,
+        q=q,
+        allow_out_of_range=allow_out_of_range,
+    )
+    return out.raise_for_status()
+
+
+def run_report(pm: PathModel, postures: Sequence[Posture], **kwargs) -> dict[str, Outcome]:
+    """posture -> outcome on ``pm`` (same options as :func:`run_posture`); a load that cannot
+    be balanced is an outcome with ``ok = False``, not an exception."""
+    out = {}
+    for posture in postures:
+        try:
+            out[posture.name] = run_posture(pm, posture, **kwargs)
+        except InfeasibleLoad as exc:
+            out[posture.name] = Outcome(
+                "intact", posture.name, float(kwargs.get("load_n", 10.0)), pm, diagnosis=exc
+            )
+    return out
+
+
+__all__ = [
+    "Outcome",
+    "PostureResult",
+    "Scenario",
+    "Study",
+    "compile_scenario",
+    "run",
+    "run_posture",
+    "run_report",
+    "solve_posture",
+    "whatif_scenarios",
+]
