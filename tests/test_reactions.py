@@ -23,7 +23,9 @@ def solved(paths, task_postures, request):
 
 def test_reactions_equal_rnea(thumb, paths, solved):
     sol, reactions = solved
-    tau, wrenches = rnea_transmitted_wrenches(thumb, sol.problem.q, external_point_forces(paths, sol))
+    tau, wrenches = rnea_transmitted_wrenches(
+        thumb, sol.problem.q, external_point_forces(paths, sol)
+    )
     assert np.abs(tau).max() < 1e-12  # the muscles balance every hinge: RNEA needs no torque
     for name, r in reactions.items():
         w = wrenches[JOINT_OF_SURFACE[name]]

@@ -184,7 +184,9 @@ def test_problem_is_inspectable_and_saved(paths, task_postures, tmp_path):
 
     doc = json.loads(path.read_text())
     assert doc["posture"] == "tip-pinch" and len(doc["moment_arms_mm"]) == 5
-    assert doc["angles_deg"]["ip_fe"] == pytest.approx(task_postures["tip-pinch"].angles["ip_fe"] / DEG)
+    assert doc["angles_deg"]["ip_fe"] == pytest.approx(
+        task_postures["tip-pinch"].angles["ip_fe"] / DEG
+    )
 
 
 def test_solvers_agree_on_200_feasible_random_cases(paths):

@@ -65,7 +65,9 @@ def test_ball_moment_arms_by_finite_rotations(sph_paths, task_postures, sph_thum
             for f, nodes in zip(sph_paths.f_nodes, sph_paths.nodes, strict=True):
                 pts = []
                 for nd in nodes:
-                    p = point_in_world(sph_thumb, body_placements(sph_thumb, q), nd.body, nd.position)
+                    p = point_in_world(
+                        sph_thumb, body_placements(sph_thumb, q), nd.body, nd.position
+                    )
                     pts.append(c + rot @ (p - c) if sph_thumb.body_index(nd.body) >= 1 else p)
                 lengths.append(float(f(np.ravel(pts))[0]))
             if sgn == 1:
@@ -91,7 +93,9 @@ def test_four_postures_solve_or_say_why_and_statics_hold(task_postures, sph_path
             load_moments_jacobian(sph_thumb, problem.q, problem.applied), problem.tau, atol=1e-14
         )
         reactions = joint_reactions(sph_paths, sol)
-        tau, wrenches = rnea_transmitted_wrenches(sph_thumb, problem.q, external_point_forces(sph_paths, sol))
+        tau, wrenches = rnea_transmitted_wrenches(
+            sph_thumb, problem.q, external_point_forces(sph_paths, sol)
+        )
         assert np.abs(tau).max() < 1e-12
         for name, r in reactions.items():
             w = wrenches[sph_thumb.surface_joint(name)]

@@ -128,9 +128,8 @@ def _count(img, colour, tol=40):
 
 
 def test_standalone_page_in_headless_chromium(tmp_path, capsys):
-    from fivelink.view.browser import find_chromium
-
     from fivelink.cli import main
+    from fivelink.view.browser import find_chromium
 
     if find_chromium() is None:
         if os.environ.get("CI"):

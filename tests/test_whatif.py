@@ -18,7 +18,9 @@ TRANSFERS = data_dir("tendons").parent / "transfers"
 
 
 @pytest.mark.parametrize("name", fl.available("postures"))
-def test_removing_an_idle_muscle_changes_nothing_and_a_working_one_costs(paths, task_postures, name):
+def test_removing_an_idle_muscle_changes_nothing_and_a_working_one_costs(
+    paths, task_postures, name
+):
     intact = solve(build_problem(paths, task_postures[name]))
     for m, f in zip(intact.problem.muscles, intact.forces, strict=True):
         try:
@@ -60,7 +62,9 @@ def test_half_pcsa_doubles_that_muscles_stress_cost(task_postures, paths):
         build_problem(paths, p, pcsa_scale={"FPB": 0.0})
 
 
-def test_transfer_reproducing_a_muscles_own_path_reproduces_the_intact_solution(tendons, paths, task_postures, tmp_path):
+def test_transfer_reproducing_a_muscles_own_path_reproduces_the_intact_solution(
+    tendons, paths, task_postures, tmp_path
+):
     apb = next(t for t in tendons if t.name == "APB")
     origin, via = apb.point("origin"), apb.point("via")
     (tmp_path / "copy.toml").write_text(f"""
@@ -107,10 +111,14 @@ def test_shipped_transfers_restore_balance(tendons, paths, task_postures):
         pm2 = fl.compile_paths(paths.thumb, apply_transfers(tendons, [tr]))
         p = palsy(pal)
         impaired = solve(
-            build_problem(paths, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale)
+            build_problem(
+                paths, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale
+            )
         )
         repaired = solve(
-            build_problem(pm2, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale)
+            build_problem(
+                pm2, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale
+            )
         )
         intact = solve(build_problem(paths, task_postures["key-pinch"]))
         assert repaired.objective < impaired.objective and impaired.objective > intact.objective
