@@ -10,16 +10,22 @@ $(BIN)/fivelink: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(BIN)/fivelink
 
-.PHONY: report test lint bench
+.PHONY: report test lint bench golden
 report: $(BIN)/fivelink
 	$(BIN)/fivelink report
 
 test: $(BIN)/fivelink
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 	$(BIN)/python -m pytest -q tests notebooks --nbmake
 
 bench: $(BIN)/fivelink
 	$(BIN)/python benchmarks/bench_solve.py
+
+# Regenerate tests/reference/golden.json: only after a change whose effect on the numbers is
+# understood and written in the commit message.
+golden: $(BIN)/fivelink
+	$(BIN)/python -m tests.golden --write
 
 # Regenerate the README's screenshots (needs Chromium: apt-get install chromium).
 .PHONY: screenshots

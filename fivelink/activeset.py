@@ -65,12 +65,11 @@ def refine(
     leave an inactive muscle at 1e-7 of the largest force, or an active one below it); the
     first classification from which the iteration reaches the KKT point wins.
     """
-    result = None
-    for threshold in (1e-6, 1e-9, 1e-4, 1e-3):
+    for threshold in (1e-6, 1e-9, 1e-4):
         result = _refine_from(R, d, w, ub, x0, threshold)
         if result.converged:
             return result
-    return result
+    return _refine_from(R, d, w, ub, x0, 1e-3)
 
 
 def _refine_from(R, d, w, ub, x0, threshold) -> ActiveSetResult:  # noqa: N803 (maths names)

@@ -6,7 +6,7 @@ CLI can print it as one line. Validation raises; it never asserts.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable
 
 
 class FivelinkError(Exception):
@@ -24,7 +24,7 @@ class DataFileError(FivelinkError):
 class UnknownName(FivelinkError):
     """A name (posture, muscle, joint, solver, ...) that is not one of the valid choices."""
 
-    def __init__(self, kind: str, name: str, available: Sequence[str]) -> None:
+    def __init__(self, kind: str, name: str, available: Iterable[str]) -> None:
         self.kind = kind
         self.name = name
         self.available = tuple(available)

@@ -10,7 +10,7 @@ frame at the reference posture, so a point fixed in body k with reference-postur
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -38,16 +38,22 @@ class ThumbModel:
     model: pin.Model
     bodies: tuple[str, ...] = BODY_NAMES
     dof_names: tuple[str, ...] = JOINT_NAMES
+    data: pin.Data = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.data is None:
+            object.__setattr__(self, "data", self.model.createData())
 
     @property
     def spherical(self) -> bool:
         return self.skeleton.cmc_type == "spherical"
 
     def body_index(self, body: str) -> int:
-        """Pinocchio joint id that carries ``body`` (0 = trapezium)."""
+        """Pinocchio joint id that carries ``body`` (0 = trapezium), looked up by the frame of
+        that name."""
         if body not in self.bodies:
             raise UnknownName(f"body of model {self.skeleton.name}", body, self.bodies)
-        return self.bodies.index(body)
+        return int(self.model.frames[self.model.getFrameId(body)].parentJoint)
 
     def body_origin(self, body: str) -> np.ndarray:
         """Reference-posture position [m] of the origin of ``body``'s joint frame."""
@@ -55,7 +61,10 @@ class ThumbModel:
         if k == 0:
             return np.zeros(3)
         if self.spherical:
-            return self.skeleton.cmc_centre if k == 1 else self.skeleton.joints[k].point
+            if k == 1:
+                assert self.skeleton.cmc_centre is not None  # a spherical CMC has a centre
+                return self.skeleton.cmc_centre
+            return self.skeleton.joints[k].point
         return self.skeleton.joints[k - 1].point
 
     def dof_body(self, dof: int) -> int:
@@ -104,12 +113,18 @@ def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
         )
         previous = skeleton.cmc_centre
         hinges = skeleton.joints[2:]
-        bodies = ("trapezium", "metacarpal", "mp_link", "proximal_phalanx", "distal_phalanx")
-        dofs = (*BALL_DOFS, *JOINT_NAMES[2:])
+        bodies: tuple[str, ...] = (
+            "trapezium",
+            "metacarpal",
+            "mp_link",
+            "proximal_phalanx",
+            "distal_phalanx",
+        )
+        dofs: tuple[str, ...] = (*BALL_DOFS, *JOINT_NAMES[2:])
     else:
         parent, previous = 0, np.zeros(3)
         hinges = skeleton.joints
-        bodies, dofs = BODY_NAMES, JOINT_NAMES
+        bodies, dofs = BODY_NAMES, tuple(JOINT_NAMES)
     for joint in hinges:
         parent = add(
             parent,
@@ -204,7 +219,7 @@ def check_q(skeleton: Skeleton, q: np.ndarray, *, allow_out_of_range: bool = Fal
 def body_placements(thumb: ThumbModel, q: np.ndarray) -> list[pin.SE3]:
     """Placement of every body frame in the trapezium frame, in ``thumb.bodies`` order, at
     the five posture angles ``q`` [rad]."""
-    data = thumb.model.createData()
+    data = thumb.data  # one Data per model, reused (not shared across threads)
     pin.forwardKinematics(thumb.model, data, pinocchio_q(thumb, q))
     return [data.oMi[k].copy() for k in range(len(thumb.bodies))]
 

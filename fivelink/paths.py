@@ -67,6 +67,7 @@ def poe_transforms(
     rot, trans = ca.SX.eye(3), ca.SX.zeros(3)
     out = [(rot, trans)]
     if thumb.spherical:
+        assert skel.cmc_centre is not None  # a spherical CMC has a centre
         c = ca.SX(skel.cmc_centre)
         rot = (
             _exp_so3(delta[0:3])
@@ -99,6 +100,7 @@ def _tendon_nodes(thumb: ThumbModel, tendon: Tendon) -> list[_Node]:
     nodes = [_Node(p.name, p.body, p.position) for p in tendon.points]
     for b in tendon.blocks:
         if b.kind == "B":
+            assert b.joint is not None  # io checks that a B block names its hinge
             j = thumb.skeleton.joint(b.joint)
             nodes.append(_Node(f"axis:{b.joint}", j.parent, j.point))
             nodes.append(_Node(f"axis:{b.joint}+u", j.parent, j.point + _AXIS_LEVER * j.direction))
@@ -111,7 +113,7 @@ def _block_label(tendon: Tendon, i: int, b: Block) -> str:
 
 
 def _tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[ca.SX]]:
-    total, margins = 0, []
+    total, margins = ca.SX(0.0), []
     for b in tendon.blocks:
         if b.kind == "A":
             length, margin = blocks.length_a([pos[p] for p in b.points])
@@ -119,16 +121,16 @@ def _tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[c
             length, margin = blocks.length_e(pos[b.points[0]], pos[b.points[1]])
         elif b.kind == "B":
             length, margin = blocks.length_b(
-                pos[b.before],
+                pos[str(b.before)],
                 pos[b.points[0]],
                 pos[b.points[1]],
-                pos[b.after],
+                pos[str(b.after)],
                 pos[f"axis:{b.joint}"],
                 pos[f"axis:{b.joint}+u"],
             )
         else:  # "F"
             length, margin = blocks.length_f(
-                pos[b.before], pos[b.points[0]], pos[b.points[1]], pos[b.after]
+                pos[str(b.before)], pos[b.points[0]], pos[b.points[1]], pos[str(b.after)]
             )
         total = total + length
         margins.append(margin)
@@ -167,7 +169,8 @@ def compile_paths(thumb: ThumbModel, tendons: Sequence[Tendon]) -> PathModel:
     q = ca.SX.sym("q", len(JOINT_NAMES))
     delta = ca.SX.sym("delta", len(thumb.dof_names))
     transforms = poe_transforms(thumb, q, delta)
-    lengths, margins, labels, f_nodes, all_nodes = [], [], [], [], []
+    lengths, margins, f_nodes, all_nodes = [], [], [], []
+    labels: list[str] = []
     for tendon in tendons:
         nodes = _tendon_nodes(thumb, tendon)
         pos_q = {}

@@ -213,6 +213,7 @@ class Tendon:
     def __post_init__(self) -> None:
         object.__setattr__(self, "pcsa", MappingProxyType(dict(self.pcsa)))
         object.__setattr__(self, "pcsa_source", MappingProxyType(dict(self.pcsa_source)))
+        check_tendon(self)
 
     def point(self, name: str) -> ControlPoint:
         """The control point called ``name``."""
@@ -222,6 +223,49 @@ class Tendon:
         from .exceptions import UnknownName
 
         raise UnknownName(f"control point of {self.name}", name, [p.name for p in self.points])
+
+
+def check_tendon(t: Tendon) -> None:
+    """Raise :class:`~fivelink.exceptions.InvalidValue` unless a tendon built in Python is as
+    consistent as one read from a file: an identifier name, unique point names in known bodies,
+    blocks that name defined points, join end to start and match the pattern, and positive
+    PCSAs. (The file reader checks the same with the file and key in its errors.)"""
+    from .exceptions import InvalidValue
+
+    def fail(msg: str) -> InvalidValue:
+        return InvalidValue(f"tendon '{t.name}': {msg}")
+
+    if not t.name.isidentifier() or not t.name.isascii():
+        raise fail("the name must be an ASCII identifier (letters, digits, _; e.g. FDS_IV)")
+    names = [p.name for p in t.points]
+    if len(set(names)) != len(names):
+        raise fail(f"duplicate control point names in {names}")
+    for p in t.points:
+        if p.body not in BODY_NAMES:
+            raise fail(f"point '{p.name}' is on unknown body '{p.body}' ({', '.join(BODY_NAMES)})")
+    if not t.blocks:
+        raise fail("no blocks")
+    for b in t.blocks:
+        if b.kind not in BLOCK_KINDS:
+            raise fail(f"unknown block kind '{b.kind}' ({', '.join(BLOCK_KINDS)})")
+        used = [*b.points, *(x for x in (b.before, b.after) if x is not None)]
+        missing = [x for x in used if x not in names]
+        if missing:
+            raise fail(f"block {b.kind} names undefined points {missing}")
+        if len(b.points) < 2 or (b.kind != "A" and len(b.points) != 2):
+            raise fail(f"block {b.kind} has {len(b.points)} points")
+        if b.kind in "BE" and b.joint not in JOINT_NAMES:
+            raise fail(f"block {b.kind} needs its hinge, one of {', '.join(JOINT_NAMES)}")
+        if b.kind in "BF" and (b.before is None or b.after is None):
+            raise fail(f"block {b.kind} needs 'before' and 'after' points")
+    for prev, nxt in zip(t.blocks[:-1], t.blocks[1:], strict=True):
+        if prev.points[-1] != nxt.points[0]:
+            raise fail(f"blocks do not join ('{prev.points[-1]}' then '{nxt.points[0]}')")
+    if t.pattern != "".join(b.kind for b in t.blocks):
+        raise fail(f"pattern '{t.pattern}' does not match the blocks")
+    bad = {k: v for k, v in t.pcsa.items() if not (np.isfinite(v) and v > 0)}
+    if bad:
+        raise fail(f"PCSA must be positive, got {bad}")
 
 
 @dataclass(frozen=True)

@@ -64,3 +64,21 @@ def test_plot_commands(tmp_path, capsys):
     _is_png(b)
     assert main(["plot", "moment-arms", "--muscle", "XYZ", "-o", str(a)]) == 1
     assert "Unknown muscle 'XYZ'" in capsys.readouterr().err
+
+
+def test_spherical_cmc_moment_arm_panels_follow_the_model_dofs(sph_paths, tmp_path):
+    from fivelink.report import plots
+
+    fig = plots.plot_moment_arms(sph_paths, ["FPL"], path=tmp_path / "sph.png")
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == [f"about {d}" for d in sph_paths.thumb.dof_names]
+    # the last panel is the IP hinge, swept over ip_fe: its curve is FPL's IP moment arm
+    curves = plots.moment_arm_curves(sph_paths, np.zeros(5), n=5)
+    angle, grid, arms = curves["ip_fe"]
+    assert angle == "ip_fe" and sph_paths.thumb.dof_names[-1] == "ip_fe"
+    q = np.zeros(5)
+    q[4] = np.radians(grid[2])
+    direct = fl.lengths_and_moment_arms(sph_paths, q)[1][0, -1] * 1e3
+    assert arms[2, 0] == pytest.approx(direct, rel=1e-12)
+    line = fig.axes[-1].get_lines()[0]
+    assert line.get_xdata()[0] == pytest.approx(grid[0])

@@ -161,3 +161,34 @@ def test_load_direction_must_be_unit(tmp_path):
     )
     with pytest.raises(DataFileError, match="'load.direction': direction must be a unit vector"):
         fl.load_posture("wide-grasp", postures)
+
+
+def test_a_tendon_built_in_python_is_validated(tendons):
+    import dataclasses
+
+    from fivelink.exceptions import InvalidValue
+    from fivelink.spec import Block
+
+    fpl = tendons[0]
+    with pytest.raises(InvalidValue, match="ASCII identifier"):
+        dataclasses.replace(fpl, name="FPL-2")
+    with pytest.raises(InvalidValue, match="undefined points"):
+        dataclasses.replace(
+            fpl, blocks=(Block("A", ("nowhere", fpl.points[-1].name)),), pattern="A"
+        )
+    with pytest.raises(InvalidValue, match="does not match the blocks"):
+        dataclasses.replace(fpl, pattern="A")
+    with pytest.raises(InvalidValue, match="PCSA must be positive"):
+        dataclasses.replace(fpl, pcsa={k: 0.0 for k in fpl.pcsa})
+
+
+def test_a_tendon_file_with_a_non_identifier_name_is_one_error_line(tmp_path):
+    from fivelink.cli import main
+
+    d = tmp_path / "tendons"
+    shutil.copytree(data_dir("tendons"), d)
+    text = (d / "FPL.toml").read_text().replace('name = "FPL"', 'name = "FPL-2"', 1)
+    (d / "FPL.toml").write_text(text)
+    with pytest.raises(DataFileError, match="FPL.toml: tendon 'FPL-2': the name must be"):
+        fl.load_tendons(d)
+    assert main(["moment-arms", "key-pinch", "--tendons", str(d)]) == 1

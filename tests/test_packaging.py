@@ -50,3 +50,37 @@ def test_wheel_contains_data_and_finds_it(tmp_path):
         cwd=tmp_path,
     ).stdout.strip()
     assert out.startswith(str(target))
+
+
+def test_data_cite_public_sources_not_paths_outside_the_repository():
+    files = [
+        *ROOT.glob("tendons/*.toml"),
+        *ROOT.glob("models/*.toml"),
+        *ROOT.glob("postures/*.toml"),
+    ]
+    files += [*ROOT.glob("transfers/*.toml"), *ROOT.glob("fivelink/data/*.toml")]
+    assert len(files) >= 18
+    for f in files:
+        assert "../" not in f.read_text(), f"{f.name} cites a path outside the repository"
+
+
+def test_the_shipped_pcsa_table_equals_the_tendon_files():
+    import csv
+
+    import fivelink as fl
+
+    rows = {
+        (r["muscle"], r["pcsa_set"]): r
+        for r in csv.DictReader(open(ROOT / "docs/sources/pcsa.csv"))
+    }
+    tendons = fl.load_tendons()
+    assert len(rows) == 2 * len(tendons)
+    for t in tendons:
+        for s in fl.PCSA_SETS:
+            assert float(rows[t.name, s]["pcsa_cm2"]) * 1e-4 == t.pcsa[s]
+            assert rows[t.name, s]["source"] == t.pcsa_source[s]
+
+
+def test_license_file_ships_with_the_declared_licence():
+    assert "BSD 3-Clause" in (ROOT / "LICENSE").read_text()
+    assert 'license = "BSD-3-Clause"' in (ROOT / "pyproject.toml").read_text()

@@ -57,9 +57,14 @@ def test_two_muscles_one_hinge_solved_by_hand(solver):
 @pytest.mark.parametrize("name", fl.available("postures"))
 def test_postures_solve_and_solvers_agree(paths, task_postures, name):
     problem = build_problem(paths, task_postures[name], load_n=10.0)
-    forces = {s: solve(problem, s).forces for s in SOLVERS}
-    for s in SOLVERS[1:]:
-        np.testing.assert_allclose(forces[s], forces[SOLVERS[0]], atol=1e-6, rtol=0)
+    sols = {s: solve(problem, s) for s in SOLVERS}
+    ref = sols[SOLVERS[0]].forces
+    for sol in sols.values():
+        # each backend's own answer, before the shared active-set refinement, agrees to its
+        # tolerance (1e-10 gaps; measured <= 5e-7 N on forces of 1-735 N) ...
+        np.testing.assert_allclose(sol.backend_forces, ref, atol=1e-5, rtol=0)
+        # ... and the refined answers agree to round-off
+        np.testing.assert_allclose(sol.forces, ref, atol=1e-9, rtol=0)
 
 
 @pytest.mark.parametrize("name", fl.available("postures"))

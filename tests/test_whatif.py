@@ -145,7 +145,10 @@ def test_axis_perturbation(skeleton, tendons, paths, task_postures):
     moved = perturb_axis(skeleton, joint, **opts)
     a0, a1 = skeleton.joint("cmc_aa"), moved.joint("cmc_aa")
     np.testing.assert_allclose(a1.point - a0.point, [2e-3, 0, 0], atol=1e-15)
-    assert np.degrees(np.arccos(a0.direction @ a1.direction)) <= 5.0 + 1e-9  # a 5 deg turn about y
+    th = np.radians(5.0)  # the 5 deg turn about the trapezium y axis, written out here
+    rot_y = np.array([[np.cos(th), 0, np.sin(th)], [0, 1, 0], [-np.sin(th), 0, np.cos(th)]])
+    np.testing.assert_allclose(a1.direction, rot_y @ a0.direction, atol=1e-14)
+    assert np.degrees(np.arccos(a0.direction @ a1.direction)) > 1.0  # the tilt was applied
     assert np.linalg.norm(a1.direction) == pytest.approx(1.0)
     pm2 = fl.compile_paths(fl.build_thumb_model(moved), tendons)
     r0 = fl.lengths_and_moment_arms(paths, task_postures["key-pinch"].q)[1]

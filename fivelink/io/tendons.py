@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..exceptions import DataFileError
+from ..exceptions import DataFileError, InvalidValue
 from ..resources import data_dir
 from ..spec import (
     BLOCK_KINDS,
@@ -85,17 +85,20 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
     src_t = root.table("pcsa_source")
     pcsa = {s: pcsa_t.number(s, positive=True) * CM2 for s in PCSA_SETS}
     pcsa_source = {s: src_t.str(s) for s in PCSA_SETS}
-    return Tendon(
-        name=name,
-        pattern=pattern,
-        points=tuple(points),
-        blocks=tuple(blocks),
-        pcsa=pcsa,
-        pcsa_source=pcsa_source,
-        description=root.str("description", default=""),
-        pattern_note=root.str("pattern_note", default=""),
-        path=str(path),
-    )
+    try:
+        return Tendon(
+            name=name,
+            pattern=pattern,
+            points=tuple(points),
+            blocks=tuple(blocks),
+            pcsa=pcsa,
+            pcsa_source=pcsa_source,
+            description=root.str("description", default=""),
+            pattern_note=root.str("pattern_note", default=""),
+            path=str(path),
+        )
+    except InvalidValue as exc:
+        raise DataFileError(path, str(exc)) from None
 
 
 def load_tendons(

@@ -3,6 +3,7 @@ errors name the file and the key, and the lookup of shipped data files by name."
 
 from __future__ import annotations
 
+import builtins
 import math
 import tomllib
 from collections.abc import Iterable
@@ -31,38 +32,41 @@ def read_toml(path: Path) -> dict[str, Any]:
 class Table:
     """Typed, validated access to one TOML table, errors naming file and key."""
 
-    def __init__(self, path: Path, data: dict[str, Any], prefix: str = "") -> None:
+    def __init__(self, path: Path, data: dict[str, Any], prefix: builtins.str = "") -> None:
         self.path, self.data, self.prefix = path, data, prefix
 
-    def _key(self, key: str) -> str:
+    def _key(self, key: builtins.str) -> builtins.str:
         return f"{self.prefix}{key}"
 
-    def fail(self, key: str, msg: str) -> DataFileError:
+    def fail(self, key: builtins.str, msg: builtins.str) -> DataFileError:
         return DataFileError(self.path, f"key '{self._key(key)}': {msg}")
 
-    def has(self, key: str) -> bool:
+    def has(self, key: builtins.str) -> bool:
         return key in self.data
 
-    def get(self, key: str) -> Any:
+    def get(self, key: builtins.str) -> Any:
         if key not in self.data:
             raise DataFileError(self.path, f"missing key '{self._key(key)}'")
         return self.data[key]
 
-    def table(self, key: str) -> Table:
+    def table(self, key: builtins.str) -> Table:
         value = self.get(key)
         if not isinstance(value, dict):
             raise self.fail(key, "expected a table")
         return Table(self.path, value, f"{self._key(key)}.")
 
-    def tables(self, key: str) -> list[Table]:
+    def tables(self, key: builtins.str) -> list[Table]:
         value = self.get(key)
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise self.fail(key, "expected an array of tables ([[...]])")
         return [Table(self.path, v, f"{self._key(key)}[{i}].") for i, v in enumerate(value)]
 
     def str(
-        self, key: str, choices: Iterable[str] | None = None, default: str | None = None
-    ) -> str:
+        self,
+        key: builtins.str,
+        choices: Iterable[builtins.str] | None = None,
+        default: builtins.str | None = None,
+    ) -> builtins.str:
         if default is not None and key not in self.data:
             return default
         value = self.get(key)
@@ -72,13 +76,13 @@ class Table:
             raise self.fail(key, f"'{value}' is not one of {', '.join(choices)}")
         return value
 
-    def str_list(self, key: str) -> tuple[str, ...]:
+    def str_list(self, key: builtins.str) -> tuple[builtins.str, ...]:
         value = self.get(key)
         if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
             raise self.fail(key, "expected a non-empty list of strings")
         return tuple(value)
 
-    def number(self, key: str, positive: bool = False) -> float:
+    def number(self, key: builtins.str, positive: bool = False) -> float:
         value = self.get(key)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"expected a number, got {value!r}")
@@ -89,7 +93,7 @@ class Table:
             raise self.fail(key, f"must be > 0, got {value:g}")
         return value
 
-    def vector(self, key: str, n: int = 3, unit: bool = False) -> np.ndarray:
+    def vector(self, key: builtins.str, n: int = 3, unit: bool = False) -> np.ndarray:
         value = self.get(key)
         if (
             not isinstance(value, list)

@@ -43,7 +43,7 @@ class Comparison:
     @property
     def recruitment_agree(self) -> tuple[int, int]:
         """(agreeing cells, cells)."""
-        return sum(r[4] for r in self.muscles), len(self.muscles)
+        return sum(int(r[4]) for r in self.muscles), len(self.muscles)
 
 
 def compare_paper(
@@ -162,11 +162,11 @@ def format_comparison(c: Comparison) -> str:
     out.append("EMG (Cooney et al.): muscles active in the EMG, and whether ours recruits them")
     for p, rows_ in c.emg.items():
         out.append(f"  {p}: " + ", ".join(f"{m} {'yes' if a else 'no'}" for m, a in rows_))
-    agree, total = c.recruitment_agree
-    emg_yes = sum(a for rows_ in c.emg.values() for _, a in rows_)
+    n_agree, total = c.recruitment_agree
+    emg_yes = sum(int(a) for rows_ in c.emg.values() for _, a in rows_)
     emg_all = sum(len(rows_) for rows_ in c.emg.values())
     summary = (
-        f"Summary: recruitment agrees in {agree}/{total} cells; EMG-active muscles recruited {emg_yes}/{emg_all}; "
+        f"Summary: recruitment agrees in {n_agree}/{total} cells; EMG-active muscles recruited {emg_yes}/{emg_all}; "
         "CMC force / load " + ", ".join(f"{p} {r:.1f}x" for p, r in c.cmc_ratio.items())
     )
     if c.infeasible:

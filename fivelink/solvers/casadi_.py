@@ -23,7 +23,7 @@ def _ipopt(m: int, n: int):
     d = p[n * m : n * m + n]
     h = p[n * m + n :]
     nlp = {"x": x, "p": p, "f": ca.dot(h, x * x), "g": R @ x - d}
-    opts = {
+    opts: dict = {
         "print_time": False,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",

@@ -33,7 +33,11 @@ LOAD_COLOUR = 0x00E040  #: the applied load
 BONE_COLOUR = 0xE8DCC8
 INACTIVE_COLOUR = 0xA0A0A0
 BALL_COLOUR = 0x606060  #: centre of a spherical CMC
-ARROW_SIZE = {"shaft_radius": 1.0 * MM, "head_length": 6.0 * MM, "head_radius": 2.6 * MM}
+ARROW_SIZE: dict[str, float] = {
+    "shaft_radius": 1.0 * MM,
+    "head_length": 6.0 * MM,
+    "head_radius": 2.6 * MM,
+}
 
 #: Bones drawn between two landmarks, with default radii at the two ends [m] (the model
 #: file's [display.bone_radii_mm] overrides them).
@@ -100,7 +104,7 @@ def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
         p = tendon.point(name)
         return point_in_world(thumb, placements, p.body, p.position)
 
-    pieces = []
+    pieces: list[np.ndarray] = []
     for b in tendon.blocks:
         if b.kind == "A":
             pts = np.array([w(n) for n in b.points])
@@ -176,21 +180,21 @@ def build_scene(result: Outcome) -> Scene:
             items[f"fivelink/tendons/{tendon.name}"] = Polyline(pts, INACTIVE_COLOUR, 0.3, 1.0)
     # scales: the largest reaction force and moment each about 35 mm long
     rx = result.reactions
-    fscale = nice_scale(max(np.linalg.norm(r.force) for r in rx.values()), 35.0)  # N per mm
+    fscale = nice_scale(max(float(np.linalg.norm(r.force)) for r in rx.values()), 35.0)  # N per mm
     mscale = nice_scale(
-        max(np.linalg.norm(r.moment) / N_MM for r in rx.values()), 35.0
+        max(float(np.linalg.norm(r.moment)) / N_MM for r in rx.values()), 35.0
     )  # N·mm per mm
     lscale = nice_scale(max(prob.load_n, 1e-9), 20.0)
     for name in SURFACE_NAMES:
         r = rx[name]
-        fa = make_arrow(r.centre, r.force, MM / fscale, **ARROW_SIZE)
-        ma = make_arrow(r.centre, r.moment, MM / (mscale * N_MM), double=True, **ARROW_SIZE)
+        fa = make_arrow(r.centre, r.force, MM / fscale, **ARROW_SIZE)  # type: ignore[arg-type]
+        ma = make_arrow(r.centre, r.moment, MM / (mscale * N_MM), double=True, **ARROW_SIZE)  # type: ignore[arg-type]
         if fa is not None:
             items[f"fivelink/reactions/{name}/force"] = ArrowItem(fa, FORCE_COLOUR, r.force)
         if ma is not None:
             items[f"fivelink/reactions/{name}/moment"] = ArrowItem(ma, MOMENT_COLOUR, r.moment)
     la = prob.applied
-    load_arrow = make_arrow(la.point - la.force * MM / lscale, la.force, MM / lscale, **ARROW_SIZE)
+    load_arrow = make_arrow(la.point - la.force * MM / lscale, la.force, MM / lscale, **ARROW_SIZE)  # type: ignore[arg-type]
     if load_arrow is not None:
         items["fivelink/load"] = ArrowItem(load_arrow, LOAD_COLOUR, la.force)
     legend = (
