@@ -215,3 +215,48 @@ def test_solve_bad_input(capsys, argv, message):
     code, _, err = run(capsys, *argv)
     assert code == 1 and message in err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+PROVENANCE_KEYS = {
+    "fivelink_version",
+    "model",
+    "model_file",
+    "mp_axis_order",
+    "tendons",
+    "tendon_files",
+    "pcsa_set",
+    "posture",
+    "posture_file",
+    "load_N",
+    "criterion",
+    "solver",
+    "scenario",
+}
+
+
+def test_solve_json_and_csv_carry_provenance(capsys):
+    code, out, _ = run(capsys, "solve", "key-pinch", "--json", "--pcsa-set", "ruhm", "--load", "7")
+    assert code == 0
+    prov = json.loads(out)["provenance"]
+    assert PROVENANCE_KEYS <= set(prov)
+    assert prov["model"] == "hollister-ruhm" and prov["model_file"].endswith("hollister-ruhm.toml")
+    assert prov["pcsa_set"] == "ruhm" and prov["load_N"] == 7.0 and prov["scenario"] == "intact"
+    assert prov["posture_file"].endswith("key-pinch.toml") and len(prov["tendon_files"]) == 9
+    code, out, _ = run(capsys, "solve", "key-pinch", "--csv", "--criterion", "force2")
+    lines = [r.split(",") for r in out.splitlines()]
+    prov_rows = {r[1]: r[3] for r in lines if r[0] == "provenance"}
+    assert PROVENANCE_KEYS <= set(prov_rows) and prov_rows["criterion"] == "force2"
+
+
+def test_criterion_changes_the_answer_and_is_reported(capsys):
+    _, out2, _ = run(capsys, "solve", "key-pinch", "--json")
+    _, outf, _ = run(capsys, "solve", "key-pinch", "--json", "--criterion", "force2")
+    a, b = json.loads(out2), json.loads(outf)
+    assert a["criterion"] == "stress2" and b["criterion"] == "force2"
+    fa = [m["force_N"] for m in a["muscles"].values()]
+    fb = [m["force_N"] for m in b["muscles"].values()]
+    assert max(abs(x - y) for x, y in zip(fa, fb, strict=True)) > 1.0
+    # squared force: the objective is the sum of squared forces
+    assert b["objective"]["value"] == pytest.approx(sum(f * f for f in fb), rel=1e-12)
+    code, _, err = run(capsys, "solve", "key-pinch", "--criterion", "cubic")
+    assert code == 1 and "invalid choice: 'cubic'" in err and "stress2" in err
