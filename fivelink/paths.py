@@ -112,7 +112,8 @@ def _block_label(tendon: Tendon, i: int, b: Block) -> str:
     return f"{tendon.name} block {i + 1} ({b.kind}{where}, {b.points[0]} -> {b.points[-1]})"
 
 
-def _tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[ca.SX]]:
+def tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[ca.SX]]:
+    """Length of a tendon and one validity margin per block, from its nodes' positions."""
     total, margins = ca.SX(0.0), []
     for b in tendon.blocks:
         if b.kind == "A":
@@ -177,14 +178,14 @@ def compile_paths(thumb: ThumbModel, tendons: Sequence[Tendon]) -> PathModel:
         for nd in nodes:
             rot, trans = transforms[thumb.body_index(nd.body)]
             pos_q[nd.name] = rot @ ca.SX(nd.position) + trans
-        length, block_margins = _tendon_length(tendon, pos_q)
+        length, block_margins = tendon_length(tendon, pos_q)
         lengths.append(length)
         margins.extend(block_margins)
         labels.extend(_block_label(tendon, i, b) for i, b in enumerate(tendon.blocks))
         # The same length as a function of the node positions themselves.
         sym = ca.SX.sym(f"{tendon.name}_nodes", 3 * len(nodes))
         pos_p = {nd.name: sym[3 * i : 3 * i + 3] for i, nd in enumerate(nodes)}
-        length_p, _ = _tendon_length(tendon, pos_p)
+        length_p, _ = tendon_length(tendon, pos_p)
         f_nodes.append(
             ca.Function(f"{tendon.name}_nodes", [sym], [length_p, ca.gradient(length_p, sym)])
         )

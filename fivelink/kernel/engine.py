@@ -1,0 +1,253 @@
+"""The kernel of one model structure: the compiled library (or the interpreted fallback) and
+the calls into it. One :class:`Engine` per structure per process (:func:`engine_for`)."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import ThumbModel
+from ..spec import Tendon
+from . import qp as npqp
+from .build import load_or_build
+from .layout import Layout, make_layout
+
+_ENGINES: dict[str, Engine] = {}
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+def default_threads() -> int:
+    """``$FIVELINK_THREADS``, else every core this process may use."""
+    env = os.environ.get("FIVELINK_THREADS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(_DP)
+
+
+@dataclass
+class Engine:
+    """Evaluates the posture function and solves the QP for one model structure.
+
+    Attributes:
+        layout: Offsets of parameters and outputs.
+        tendons: The tendons the structure was made from (patterns, node order).
+        lib: The compiled library, or None (interpreted fallback).
+    """
+
+    layout: Layout
+    tendons: tuple[Tendon, ...]
+    lib: ctypes.CDLL | None
+    _function: object = field(default=None, repr=False)
+    _info: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        lay = self.layout
+        off = {k: v[0] for k, v in lay.outputs.items()}
+        self._info = np.array(
+            [
+                lay.n_dof,
+                lay.m,
+                lay.n_out,
+                lay.n_params,
+                off["moment_arm"],
+                off["margin"],
+                lay.n_blocks,
+                off["tau_per_n"],
+                off["reaction_force_map"],
+                off["reaction_force_load"],
+                off["reaction_moment_map"],
+                off["reaction_moment_load"],
+            ],
+            dtype=np.intc,
+        )
+
+    @property
+    def compiled(self) -> bool:
+        return self.lib is not None
+
+    def function(self):
+        """The CasADi function (built on first use; not needed when compiled)."""
+        if self._function is None:
+            from .symbolic import build_function
+
+            self._function = build_function(self.layout, self.tendons)
+        return self._function
+
+    # ---------------------------------------------------------------- evaluation
+
+    def evaluate_batch(
+        self, q: np.ndarray, p: np.ndarray, threads: int | None = None
+    ) -> np.ndarray:
+        """Outputs (N, n_out) of N postures q (N, 5) [rad] with geometry p (P,) or (N, P)."""
+        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        n = q.shape[0]
+        out = np.empty((n, self.layout.n_out))
+        if self.lib is None:
+            pp = np.broadcast_to(np.atleast_2d(p), (n, p.shape[-1]))
+            f = self.function()
+            fm = f.map(n, "thread", default_threads()) if n > 1 else f
+            out[:] = np.asarray(fm(q.T, pp.T)).T.reshape(n, -1)
+            return out
+        self.lib.fl_eval_batch(
+            ctypes.c_int(n),
+            ctypes.c_int(threads or default_threads()),
+            self._info.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            _ptr(q),
+            ctypes.c_long(5),
+            _ptr(p),
+            ctypes.c_long(p.shape[-1] if p.ndim == 2 else 0),
+            _ptr(out),
+        )
+        return out
+
+    def evaluate(self, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Outputs (n_out,) of one posture."""
+        return self.evaluate_batch(np.asarray(q, dtype=float)[None], p, threads=1)[0]
+
+    # ---------------------------------------------------------------- QP
+
+    def qp(self, R: np.ndarray, d: np.ndarray, h: np.ndarray, ub: np.ndarray):  # noqa: N803
+        """One QP in the scaled units: (status, x [N], lambda, iterations, residual [N·mm])."""
+        if self.lib is None:
+            return npqp.solve_qp(R, d, h, ub)
+        return solve_qp_c(self.lib, R, d, h, ub)
+
+    def solve_batch(self, q, qlo, qhi, check_range, p, load, h, ub, threads=None):
+        """Raw batch solve; see ``fl_solve_batch``. Arrays broadcast along the first axis."""
+        lay = self.layout
+        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        n, m, nd = q.shape[0], lay.m, lay.n_dof
+        load = np.broadcast_to(np.asarray(load, dtype=float).reshape(-1), (n,))
+        args = [np.ascontiguousarray(a, dtype=float) for a in (p, load, h, ub)]
+        # per-sample rows (stride = row length) or one row for all (stride 0); the load is (N,)
+        strides = [args[0].shape[-1] if args[0].ndim == 2 else 0, 1]
+        strides += [a.shape[-1] if a.ndim == 2 else 0 for a in args[2:]]
+        out = {
+            "forces": np.zeros((n, m)),
+            "status": np.zeros(n, dtype=np.intc),
+            "residual": np.full(n, np.nan),
+            "rforce": np.full((n, 3, 3), np.nan),
+            "rmoment": np.full((n, 3, 3), np.nan),
+            "lam": np.zeros((n, nd)),
+            "iters": np.zeros(n, dtype=np.intc),
+        }
+        if self.lib is None:
+            return self._solve_batch_python(q, qlo, qhi, check_range, args, strides, out)
+        self.lib.fl_solve_batch(
+            ctypes.c_int(n),
+            ctypes.c_int(threads or default_threads()),
+            self._info.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            _ptr(q),
+            ctypes.c_long(5),
+            _ptr(np.ascontiguousarray(qlo, dtype=float)),
+            _ptr(np.ascontiguousarray(qhi, dtype=float)),
+            ctypes.c_int(int(check_range)),
+            _ptr(args[0]),
+            ctypes.c_long(strides[0]),
+            _ptr(args[1]),
+            ctypes.c_long(strides[1]),
+            _ptr(args[2]),
+            ctypes.c_long(strides[2]),
+            _ptr(args[3]),
+            ctypes.c_long(strides[3]),
+            _ptr(out["forces"]),
+            out["status"].ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            _ptr(out["residual"]),
+            _ptr(out["rforce"]),
+            _ptr(out["rmoment"]),
+            _ptr(out["lam"]),
+            out["iters"].ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+        )
+        return out
+
+    def _solve_batch_python(self, q, qlo, qhi, check_range, args, strides, out):
+        """The same as ``fl_solve_batch``, one sample at a time (no compiler)."""
+        lay = self.layout
+        p, load, h, ub = args
+
+        def row(a, stride, k):
+            return a[k] if stride else a
+
+        outs = self.evaluate_batch(q, p)
+        for k in range(q.shape[0]):
+            qk, lk = q[k], float(load[k])
+            if not np.all(np.isfinite(qk)) or not np.isfinite(lk) or lk < 0:
+                out["status"][k] = npqp.NOT_FINITE
+                continue
+            if check_range and np.any((qk < qlo - 1e-12) | (qk > qhi + 1e-12)):
+                out["status"][k] = npqp.OUT_OF_RANGE
+                continue
+            o = outs[k]
+            if not np.all(lay.view(o, "margin") > 0.0):
+                out["status"][k] = npqp.BAD_GEOMETRY
+                continue
+            R = lay.view(o, "moment_arm").T * 1e3  # noqa: N806
+            d = -lay.view(o, "tau_per_n") * lk * 1e3
+            st, x, lam, it, res = npqp.solve_qp(R, d, row(h, strides[2], k), row(ub, strides[3], k))
+            out["status"][k], out["iters"][k], out["residual"][k] = st, it, res
+            out["lam"][k] = lam
+            if st == npqp.SOLVED:
+                out["forces"][k] = x
+                f = lay.view(o, "reaction_force_map") @ x + lay.view(o, "reaction_force_load") * lk
+                mo = (
+                    lay.view(o, "reaction_moment_map") @ x
+                    + lay.view(o, "reaction_moment_load") * lk
+                )
+                out["rforce"][k] = f.reshape(3, 3)
+                out["rmoment"][k] = mo.reshape(3, 3) * 1e3
+        return out
+
+
+def solve_qp_c(lib: ctypes.CDLL, R, d, h, ub):  # noqa: N803
+    """``fl_qp`` through ctypes."""
+    R = np.ascontiguousarray(R, dtype=float)  # noqa: N806
+    n, m = R.shape
+    d, h, ub = (np.ascontiguousarray(a, dtype=float) for a in (d, h, ub))
+    x, lam = np.zeros(m), np.zeros(n)
+    it, res = ctypes.c_int(0), ctypes.c_double(0.0)
+    st = lib.fl_qp(
+        ctypes.c_int(n),
+        ctypes.c_int(m),
+        _ptr(R),
+        _ptr(d),
+        _ptr(h),
+        _ptr(ub),
+        _ptr(x),
+        _ptr(lam),
+        ctypes.byref(it),
+        ctypes.byref(res),
+    )
+    return int(st), x, lam, int(it.value), float(res.value)
+
+
+def engine_for(thumb: ThumbModel, tendons: Sequence[Tendon]) -> Engine:
+    """The engine of a model's structure (built or loaded once per process)."""
+    layout = make_layout(thumb, tendons)
+    key = layout.key(tendons)
+    if key not in _ENGINES:
+        holder: dict = {}
+
+        def make():
+            from .symbolic import build_function
+
+            holder["f"] = build_function(layout, tendons)
+            return holder["f"]
+
+        lib = load_or_build(key, make)
+        if lib is not None:
+            for name in ("fl_qp", "fl_eval_batch", "fl_solve_batch"):
+                getattr(lib, name).restype = ctypes.c_int
+        _ENGINES[key] = Engine(layout, tuple(tendons), lib, holder.get("f"))
+    return _ENGINES[key]

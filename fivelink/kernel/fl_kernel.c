@@ -1,0 +1,498 @@
+/* fivelink fast kernel: the dedicated exact QP for
+ *
+ *     min sum_i h_i x_i^2   s.t.   R x = d,   0 <= x_i <= ub_i
+ *
+ * (x [N], R [mm], d [N.mm]; h from the criterion; ub = inf where uncapped, 0 for a removed
+ * muscle), solved by a semi-smooth Newton method on the equilibrium multipliers lambda with
+ * an exact line search (the dual is concave and piecewise quadratic), and a batch driver that
+ * evaluates the CasADi-generated posture function, solves, and applies the reaction maps for
+ * N postures on all threads. Mirrored line by line by fivelink/kernel/qp.py (the fallback
+ * when no C compiler is found); keep the two in step.
+ *
+ * Dual: x(lambda) = clip(R^T lambda / (2h), 0, ub); gradient g = d - R x(lambda); Newton
+ * matrix H = R_F diag(1/(2h_F)) R_F^T over the free muscles F. At convergence every KKT
+ * condition but R x = d holds by construction (x_i = s_i / 2h_i on F, s_i <= 0 at the lower
+ * bound, s_i >= 2 h_i ub_i at the upper bound), and R x = d is checked against the same
+ * tolerance as fivelink.solution.Solution.check. An unbounded dual ray proves infeasibility
+ * (Farkas) and stops the iteration early; the verdict "infeasible" is then given by
+ * non-negative least squares with the tolerance of fivelink.solvers.check_feasible, so that
+ * kernel and Python path agree. A feasible problem the Newton method did not solve is
+ * reported as not converged, and Python falls back to the general backends.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#define FL_MMAX 32
+#define FL_NMAX 8
+#define FL_MAXIT 60
+
+enum {
+    FL_SOLVED = 0,
+    FL_INFEASIBLE = 1,
+    FL_NOT_CONVERGED = 2,
+    FL_CHECK_FAILED = 3,
+    FL_BAD_GEOMETRY = 4,
+    FL_NOT_FINITE = 5,
+    FL_OUT_OF_RANGE = 6,
+    FL_TOO_LARGE = 7
+};
+
+/* Cholesky solve of (A + reg I) y = b, A n x n symmetric (overwritten); b overwritten by y. */
+static int chol_solve(int n, double *A, double *b, double reg) {
+    for (int i = 0; i < n; ++i) A[i * n + i] += reg;
+    for (int j = 0; j < n; ++j) {
+        double s = A[j * n + j];
+        for (int k = 0; k < j; ++k) s -= A[j * n + k] * A[j * n + k];
+        if (!(s > 0.0)) return -1;
+        double l = sqrt(s);
+        A[j * n + j] = l;
+        for (int i = j + 1; i < n; ++i) {
+            double t = A[i * n + j];
+            for (int k = 0; k < j; ++k) t -= A[i * n + k] * A[j * n + k];
+            A[i * n + j] = t / l;
+        }
+    }
+    for (int i = 0; i < n; ++i) {
+        double t = b[i];
+        for (int k = 0; k < i; ++k) t -= A[i * n + k] * b[k];
+        b[i] = t / A[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; --i) {
+        double t = b[i];
+        for (int k = i + 1; k < n; ++k) t -= A[k * n + i] * b[k];
+        b[i] = t / A[i * n + i];
+    }
+    return 0;
+}
+
+static double clip(double v, double hi) { return v < 0.0 ? 0.0 : (v > hi ? hi : v); }
+
+/* x(lambda), the free set, and the gradient g = d - R x. R is n x m row-major. */
+static void primal(int n, int m, const double *R, const double *d, const double *h,
+                   const double *ub, const double *lam, double *s, double *x, int *free_,
+                   double *g) {
+    for (int i = 0; i < m; ++i) {
+        double si = 0.0;
+        for (int j = 0; j < n; ++j) si += R[j * m + i] * lam[j];
+        s[i] = si;
+        double u = si / (2.0 * h[i]);
+        x[i] = clip(u, ub[i]);
+        free_[i] = (u > 0.0 && u < ub[i]);
+    }
+    for (int j = 0; j < n; ++j) {
+        double r = d[j];
+        for (int i = 0; i < m; ++i) r -= R[j * m + i] * x[i];
+        g[j] = r;
+    }
+}
+
+/* The Newton direction: (R_F D R_F^T + reg I) delta = g, D = 1/(2h). */
+static int newton(int n, int m, const double *R, const double *h, const int *free_,
+                  const double *g, double *delta) {
+    double H[FL_NMAX * FL_NMAX];
+    double tr = 0.0;
+    for (int a = 0; a < n; ++a)
+        for (int b = 0; b <= a; ++b) {
+            double t = 0.0;
+            for (int i = 0; i < m; ++i)
+                if (free_[i]) t += R[a * m + i] * R[b * m + i] / (2.0 * h[i]);
+            H[a * n + b] = H[b * n + a] = t;
+        }
+    for (int a = 0; a < n; ++a) tr += H[a * n + a];
+    for (int j = 0; j < n; ++j) delta[j] = g[j];
+    double reg = 1e-13 * (tr > 0.0 ? tr / n : 1.0) + 1e-300;
+    for (int attempt = 0; attempt < 6; ++attempt, reg *= 1e3) {
+        double A[FL_NMAX * FL_NMAX];
+        memcpy(A, H, sizeof(double) * n * n);
+        for (int j = 0; j < n; ++j) delta[j] = g[j];
+        if (chol_solve(n, A, delta, reg) == 0) return 0;
+    }
+    return -1;
+}
+
+/* Exact maximization of psi(t) = dual(lambda + t delta) over t >= 0: psi' is piecewise linear
+ * and non-increasing. Returns t* (> 0), or -1 if psi' stays positive (unbounded dual: the load
+ * cannot be balanced), or 0 if there is no ascent. */
+static double line_search(int m, const double *d, int n, const double *R, const double *h,
+                          const double *ub, const double *s, const double *delta,
+                          double *slope_inf_out) {
+    double gr[FL_MMAX], bp[2 * FL_MMAX];
+    int nb = 0;
+    double slope = 0.0, scale = 0.0;
+    for (int j = 0; j < n; ++j) {
+        slope += delta[j] * d[j];
+        scale += fabs(delta[j] * d[j]);
+    }
+    for (int i = 0; i < m; ++i) {
+        double t = 0.0;
+        for (int j = 0; j < n; ++j) t += R[j * m + i] * delta[j];
+        gr[i] = t;
+        double u = s[i] / (2.0 * h[i]);
+        slope -= t * clip(u, ub[i]);
+        if (t != 0.0) {
+            double t0 = -s[i] / t, t1 = (2.0 * h[i] * ub[i] - s[i]) / t;
+            if (t0 > 0.0) bp[nb++] = t0;
+            if (isfinite(t1) && t1 > 0.0) bp[nb++] = t1;
+        }
+        scale += fabs(t) * (isfinite(ub[i]) ? ub[i] : fabs(u));
+    }
+    if (!(slope > 0.0)) return 0.0;
+    for (int a = 1; a < nb; ++a) { /* insertion sort, nb <= 2 m */
+        double v = bp[a];
+        int b = a - 1;
+        while (b >= 0 && bp[b] > v) {
+            bp[b + 1] = bp[b];
+            --b;
+        }
+        bp[b + 1] = v;
+    }
+    double tp = 0.0;
+    for (int k = 0; k <= nb; ++k) {
+        double tn = k < nb ? bp[k] : INFINITY;
+        double mid = k < nb ? 0.5 * (tp + tn) : (tp > 0.0 ? 2.0 * tp + 1.0 : 1.0);
+        double curv = 0.0;
+        for (int i = 0; i < m; ++i) {
+            double u = (s[i] + mid * gr[i]) / (2.0 * h[i]);
+            if (u > 0.0 && u < ub[i]) curv += gr[i] * gr[i] / (2.0 * h[i]);
+        }
+        if (k == nb) {
+            if (curv > 0.0) return tp + slope / curv;
+            *slope_inf_out = slope / (scale > 0.0 ? scale : 1.0);
+            return -1.0;
+        }
+        double next = slope - curv * (tn - tp);
+        if (next <= 0.0) return curv > 0.0 ? tp + slope / curv : tn;
+        slope = next;
+        tp = tn;
+    }
+    return tp;
+}
+
+/* ------------------------------------------------------------ feasibility: Lawson-Hanson NNLS */
+
+#define FL_RMAX (FL_NMAX + FL_MMAX)
+#define FL_CMAX (2 * FL_MMAX)
+
+/* min |A z - b| over z >= 0 (A: r x c row-major). Returns max |b - A z| (z in x). */
+static double nnls(int r, int c, const double *A, const double *b, double *x) {
+    int P[FL_CMAX];
+    double z[FL_CMAX], w[FL_CMAX], res[FL_RMAX];
+    double scale = 0.0;
+    for (int j = 0; j < c; ++j) {
+        P[j] = 0;
+        x[j] = 0.0;
+    }
+    for (int i = 0; i < r; ++i)
+        for (int j = 0; j < c; ++j) scale = fmax(scale, fabs(A[i * c + j]) * fabs(b[i]));
+    double wtol = 1e-13 * (scale > 0.0 ? scale : 1.0);
+    for (int outer = 0; outer < 3 * c + 3; ++outer) {
+        for (int i = 0; i < r; ++i) {
+            double t = b[i];
+            for (int j = 0; j < c; ++j) t -= A[i * c + j] * x[j];
+            res[i] = t;
+        }
+        int best = -1;
+        double wmax = wtol;
+        for (int j = 0; j < c; ++j) {
+            double t = 0.0;
+            for (int i = 0; i < r; ++i) t += A[i * c + j] * res[i];
+            w[j] = t;
+            if (!P[j] && t > wmax) {
+                wmax = t;
+                best = j;
+            }
+        }
+        if (best < 0) break;
+        P[best] = 1;
+        for (int inner = 0; inner < 3 * c + 3; ++inner) {
+            /* least squares on the passive set by the normal equations */
+            int idx[FL_CMAX], np_ = 0;
+            for (int j = 0; j < c; ++j)
+                if (P[j]) idx[np_++] = j;
+            double N[FL_CMAX * FL_CMAX], y[FL_CMAX];
+            double tr = 0.0;
+            for (int a = 0; a < np_; ++a) {
+                double t = 0.0;
+                for (int i = 0; i < r; ++i) t += A[i * c + idx[a]] * b[i];
+                y[a] = t;
+                for (int e = 0; e <= a; ++e) {
+                    double u = 0.0;
+                    for (int i = 0; i < r; ++i) u += A[i * c + idx[a]] * A[i * c + idx[e]];
+                    N[a * np_ + e] = N[e * np_ + a] = u;
+                }
+                tr += N[a * np_ + a];
+            }
+            if (chol_solve(np_, N, y, 1e-14 * (tr > 0.0 ? tr / np_ : 1.0)) != 0) {
+                P[best] = 0;
+                break;
+            }
+            for (int j = 0; j < c; ++j) z[j] = 0.0;
+            int ok = 1;
+            for (int a = 0; a < np_; ++a) {
+                z[idx[a]] = y[a];
+                if (!(y[a] > 0.0)) ok = 0;
+            }
+            if (ok) {
+                for (int j = 0; j < c; ++j) x[j] = z[j];
+                break;
+            }
+            double alpha = 1.0;
+            for (int a = 0; a < np_; ++a) {
+                int j = idx[a];
+                if (!(z[j] > 0.0)) {
+                    double t = x[j] / (x[j] - z[j]);
+                    if (t < alpha) alpha = t;
+                }
+            }
+            for (int j = 0; j < c; ++j) {
+                x[j] += alpha * (z[j] - x[j]);
+                if (P[j] && x[j] <= 0.0) {
+                    P[j] = 0;
+                    x[j] = 0.0;
+                }
+            }
+        }
+    }
+    double rmax = 0.0;
+    for (int i = 0; i < r; ++i) {
+        double t = b[i];
+        for (int j = 0; j < c; ++j) t -= A[i * c + j] * x[j];
+        rmax = fmax(rmax, fabs(t));
+    }
+    return rmax;
+}
+
+/* Can 0 <= x <= ub balance R x = d? The same criterion as fivelink.solvers.check_feasible:
+ * the non-negative least-squares residual max |R x - d| <= 1e-7 N.mm max(1, max|d| / 1000).
+ * Caps enter as rows x_i + y_i = ub_i (y_i >= 0), weighted like a moment arm of 1 mm. */
+static int feasible(int n, int m, const double *R, const double *d, const double *ub) {
+    double A[FL_RMAX * FL_CMAX], b[FL_RMAX], z[FL_CMAX];
+    int col[FL_MMAX], nc = 0, ncap = 0;
+    for (int i = 0; i < m; ++i)
+        if (ub[i] > 0.0) {
+            col[nc++] = i;
+            if (isfinite(ub[i])) ++ncap;
+        }
+    int r = n + ncap, c = nc + ncap;
+    double dmax = 0.0;
+    for (int j = 0; j < n; ++j) dmax = fmax(dmax, fabs(d[j]));
+    for (int k = 0; k < r * c; ++k) A[k] = 0.0;
+    for (int j = 0; j < n; ++j) {
+        b[j] = d[j];
+        for (int a = 0; a < nc; ++a) A[j * c + a] = R[j * m + col[a]];
+    }
+    int row = n, slack = nc;
+    for (int a = 0; a < nc; ++a) {
+        int i = col[a];
+        if (!isfinite(ub[i])) continue;
+        A[row * c + a] = 1.0;
+        A[row * c + slack] = 1.0;
+        b[row] = ub[i];
+        ++row;
+        ++slack;
+    }
+    double res = nnls(r, c, A, b, z);
+    return res <= 1e-7 * fmax(1.0, dmax / 1e3);
+}
+
+/* The QP on one sample. Returns a status; x (m), lam (n), iterations, residual max|Rx - d|. */
+int fl_qp(int n, int m, const double *R, const double *d, const double *h, const double *ub,
+          double *x, double *lam, int *iterations, double *residual) {
+    double s[FL_MMAX], g[FL_NMAX], delta[FL_NMAX];
+    int free_[FL_MMAX];
+    if (n > FL_NMAX || m > FL_MMAX) return FL_TOO_LARGE;
+    double dmax = 0.0;
+    for (int j = 0; j < n; ++j) {
+        if (!isfinite(d[j])) return FL_NOT_FINITE;
+        dmax = fmax(dmax, fabs(d[j]));
+    }
+    for (int i = 0; i < m; ++i)
+        for (int j = 0; j < n; ++j)
+            if (!isfinite(R[j * m + i])) return FL_NOT_FINITE;
+    for (int j = 0; j < n; ++j) lam[j] = 0.0;
+    *iterations = 0;
+    /* start: every muscle free (the equality-constrained optimum) */
+    for (int i = 0; i < m; ++i) free_[i] = ub[i] > 0.0;
+    if (newton(n, m, R, h, free_, d, lam) != 0) return FL_NOT_CONVERGED;
+    int status = FL_NOT_CONVERGED;
+    double prev = INFINITY, lam0 = 0.0;
+    for (int j = 0; j < n; ++j) lam0 = fmax(lam0, fabs(lam[j]));
+    int stalls = 0;
+    for (int it = 1; it <= FL_MAXIT; ++it) {
+        *iterations = it;
+        primal(n, m, R, d, h, ub, lam, s, x, free_, g);
+        double gmax = 0.0, moments = dmax;
+        for (int j = 0; j < n; ++j) {
+            double row = fabs(d[j]);
+            for (int i = 0; i < m; ++i) row += fabs(R[j * m + i]) * x[i];
+            moments = fmax(moments, row);
+            gmax = fmax(gmax, fabs(g[j]));
+        }
+        double tol = 1e-9 * fmax(1.0, moments / 1e3);
+        if (gmax <= 1e-4 * tol || (gmax <= tol && (gmax >= prev || stalls >= 2))) {
+            status = FL_SOLVED;
+            break;
+        }
+        if (gmax >= prev) ++stalls;
+        prev = fmin(prev, gmax);
+        if (newton(n, m, R, h, free_, g, delta) != 0) break;
+        double slope_inf = 0.0;
+        double t = line_search(m, d, n, R, h, ub, s, delta, &slope_inf);
+        if (t < 0.0) break; /* an unbounded dual ray: NNLS below gives the verdict */
+        if (t == 0.0) {
+            status = gmax <= tol ? FL_SOLVED : FL_NOT_CONVERGED;
+            break;
+        }
+        double lmax = 0.0;
+        for (int j = 0; j < n; ++j) {
+            lam[j] += t * delta[j];
+            lmax = fmax(lmax, fabs(lam[j]));
+        }
+        if (lmax > 1e8 * fmax(1.0, lam0)) break; /* diverging: the dual is unbounded */
+    }
+    primal(n, m, R, d, h, ub, lam, s, x, free_, g);
+    double gmax = 0.0, moments = dmax;
+    for (int j = 0; j < n; ++j) {
+        double row = fabs(d[j]);
+        for (int i = 0; i < m; ++i) row += fabs(R[j * m + i]) * x[i];
+        moments = fmax(moments, row);
+        gmax = fmax(gmax, fabs(g[j]));
+    }
+    *residual = gmax;
+    if (status == FL_SOLVED && !(gmax <= 1e-9 * fmax(1.0, moments / 1e3))) status = FL_CHECK_FAILED;
+    if (status != FL_SOLVED && !feasible(n, m, R, d, ub)) status = FL_INFEASIBLE;
+    return status;
+}
+
+/* ----------------------------------------------------------------- the posture function */
+
+typedef long long int casadi_int;
+extern int posture_map(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+extern int posture_map_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw,
+                            casadi_int *sz_w);
+
+/* Layout offsets into the posture function's output, filled by Python. */
+enum {
+    L_NDOF, L_M, L_NOUT, L_NPARAM, L_ARM, L_MARGIN, L_NBLOCKS, L_TAU, L_FMAP, L_FLOAD, L_MMAP,
+    L_MLOAD, L_SIZE
+};
+
+typedef struct {
+    casadi_int *iw;
+    double *w;
+    double *out;
+} fl_work;
+
+static int work_alloc(fl_work *wk, int n_out) {
+    casadi_int sz_arg, sz_res, sz_iw, sz_w;
+    posture_map_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    wk->iw = (casadi_int *)malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+    wk->w = (double *)malloc(sizeof(double) * (sz_w > 0 ? sz_w : 1));
+    wk->out = (double *)malloc(sizeof(double) * n_out);
+    return wk->iw && wk->w && wk->out ? 0 : -1;
+}
+
+static void work_free(fl_work *wk) {
+    free(wk->iw);
+    free(wk->w);
+    free(wk->out);
+}
+
+static void eval_one(const double *q, const double *p, fl_work *wk, double *out) {
+    const double *arg[2] = {q, p};
+    double *res[1] = {out};
+    posture_map(arg, res, wk->iw, wk->w, 0);
+}
+
+/* Posture outputs of N samples (rows of out, n_out each); q_stride / p_stride 0 broadcast. */
+int fl_eval_batch(int N, int nthreads, const int *lay, const double *q, long q_stride,
+                  const double *p, long p_stride, double *out) {
+    int n_out = lay[L_NOUT];
+    int failed = 0;
+#pragma omp parallel num_threads(nthreads) reduction(| : failed)
+    {
+        fl_work wk;
+        if (work_alloc(&wk, n_out) != 0) {
+            failed = 1;
+        } else {
+#pragma omp for schedule(static)
+            for (int k = 0; k < N; ++k)
+                eval_one(q + k * q_stride, p + k * p_stride, &wk, out + (long)k * n_out);
+        }
+        work_free(&wk);
+    }
+    return failed;
+}
+
+/* Solve N postures: evaluate, check, build the QP in mm, N, N.mm, solve, apply the reaction
+ * maps. Per-sample arrays have strides (0 = broadcast). Outputs: forces (N, m) [N], status
+ * (N,), residual (N,) [N.mm], reaction forces (N, 3, 3) [N] and moments (N, 3, 3) [N.mm] in
+ * the trapezium frame, multipliers (N, n_dof), iterations (N,). */
+int fl_solve_batch(int N, int nthreads, const int *lay, const double *q, long q_stride,
+                   const double *qlo, const double *qhi, int check_range, const double *p,
+                   long p_stride, const double *load, long load_stride, const double *h,
+                   long h_stride, const double *ub, long ub_stride, double *forces, int *status,
+                   double *residual, double *rforce, double *rmoment, double *lam_out,
+                   int *iters) {
+    int n = lay[L_NDOF], m = lay[L_M], n_out = lay[L_NOUT];
+    int failed = 0;
+#pragma omp parallel num_threads(nthreads) reduction(| : failed)
+    {
+        fl_work wk;
+        if (work_alloc(&wk, n_out) != 0) {
+            failed = 1;
+        } else {
+#pragma omp for schedule(static)
+            for (int k = 0; k < N; ++k) {
+                const double *qk = q + k * q_stride, *pk = p + k * p_stride;
+                const double *hk = h + k * h_stride, *uk = ub + k * ub_stride;
+                double lk = load[k * load_stride];
+                double *xk = forces + (long)k * m, *lamk = lam_out + (long)k * n;
+                double *rf = rforce + (long)k * 9, *rm = rmoment + (long)k * 9;
+                int st = FL_SOLVED;
+                for (int i = 0; i < m; ++i) xk[i] = 0.0;
+                for (int j = 0; j < 9; ++j) rf[j] = rm[j] = NAN;
+                residual[k] = NAN;
+                iters[k] = 0;
+                for (int j = 0; j < 5; ++j) {
+                    if (!isfinite(qk[j])) st = FL_NOT_FINITE;
+                    else if (check_range && (qk[j] < qlo[j] - 1e-12 || qk[j] > qhi[j] + 1e-12))
+                        st = FL_OUT_OF_RANGE;
+                }
+                if (!isfinite(lk) || lk < 0.0) st = FL_NOT_FINITE;
+                if (st == FL_SOLVED) {
+                    double *o = wk.out;
+                    eval_one(qk, pk, &wk, o);
+                    for (int b = 0; b < lay[L_NBLOCKS]; ++b)
+                        if (!(o[lay[L_MARGIN] + b] > 0.0)) st = FL_BAD_GEOMETRY;
+                    if (st == FL_SOLVED) {
+                        double R[FL_NMAX * FL_MMAX], d[FL_NMAX];
+                        for (int j = 0; j < n; ++j) {
+                            d[j] = -o[lay[L_TAU] + j] * lk * 1e3;
+                            for (int i = 0; i < m; ++i) R[j * m + i] = o[lay[L_ARM] + j * m + i] * 1e3;
+                        }
+                        st = fl_qp(n, m, R, d, hk, uk, xk, lamk, &iters[k], &residual[k]);
+                        if (st == FL_SOLVED) {
+                            for (int r = 0; r < 9; ++r) {
+                                double f = o[lay[L_FLOAD] + r] * lk, mo = o[lay[L_MLOAD] + r] * lk;
+                                for (int i = 0; i < m; ++i) {
+                                    f += o[lay[L_FMAP] + i * 9 + r] * xk[i];
+                                    mo += o[lay[L_MMAP] + i * 9 + r] * xk[i];
+                                }
+                                rf[r] = f;
+                                rm[r] = mo * 1e3;
+                            }
+                        }
+                    }
+                }
+                status[k] = st;
+            }
+        }
+        work_free(&wk);
+    }
+    return failed;
+}

@@ -1,0 +1,203 @@
+"""Where every geometry parameter and every output sits in the fast kernel's flat vectors.
+
+The kernel is one function of the posture ``q`` (5,) [rad] and a geometry vector ``p`` [m,
+unit vectors]: hinge axis points and directions, a spherical CMC's centre, every tendon
+control point, the load's point and direction on its body, and the joint surfaces' centres and
+normals. The geometry is an input, not a constant, so a moved axis, a changed point or a Monte
+Carlo sample never recompiles. What does change the function is the *structure* (CMC type,
+which bodies the nodes sit on, the tendons' block patterns, the load's body): its hash keys the
+compile cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import ThumbModel
+from ..spec import JOINT_NAMES, SURFACE_NAMES, Load, Tendon
+
+#: Bumped whenever the generated function or the C kernel changes meaning.
+KERNEL_VERSION = "1"
+#: The second node of a B block sits this far along its hinge axis [m] (as ``paths``).
+AXIS_LEVER = 10e-3
+
+
+@dataclass(frozen=True)
+class Node:
+    """A point a tendon's length depends on: a control point (``param`` = its offset in p),
+    or a point on a B block's hinge axis (``axis_of`` = the joint index, ``lever`` 0 or 1)."""
+
+    name: str
+    body: int
+    param: int = -1
+    axis_of: int = -1
+    lever: float = 0.0
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Offsets into the geometry vector ``p`` and the output vector of one posture.
+
+    Attributes:
+        spherical: The CMC is a ball joint (3 moment DOFs) instead of two hinges.
+        dof_names: The equilibrium DOFs (rows of the moment-arm matrix).
+        bodies: Body names by Pinocchio joint index.
+        muscles: Tendon names (columns).
+        nodes: Per tendon, its nodes.
+        n_blocks: Building blocks in all (one validity margin each).
+        load_body: Body index of the load.
+        surface_bodies: Per joint surface (cmc, mp, ip): (proximal body, first distal body).
+        n_params: Length of ``p``.
+        outputs: name -> (offset, shape) in the output vector (column-major blocks).
+        n_out: Length of the output vector.
+    """
+
+    spherical: bool
+    dof_names: tuple[str, ...]
+    bodies: tuple[str, ...]
+    muscles: tuple[str, ...]
+    nodes: tuple[tuple[Node, ...], ...]
+    n_blocks: int
+    load_body: int
+    surface_bodies: tuple[tuple[int, int], ...]
+    n_params: int
+    outputs: dict[str, tuple[int, tuple[int, ...]]]
+    n_out: int
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.dof_names)
+
+    @property
+    def m(self) -> int:
+        return len(self.muscles)
+
+    def key(self, tendons: Sequence[Tendon]) -> str:
+        """Hash of everything the compiled function depends on (not the geometry values)."""
+        text = repr(
+            (
+                KERNEL_VERSION,
+                self.spherical,
+                self.bodies,
+                self.load_body,
+                self.surface_bodies,
+                tuple(
+                    (
+                        t.pattern,
+                        tuple((b.kind, b.points, b.joint, b.before, b.after) for b in t.blocks),
+                    )
+                    for t in tendons
+                ),
+                tuple(
+                    tuple((n.name, n.body, n.param, n.axis_of, n.lever) for n in ns)
+                    for ns in self.nodes
+                ),
+            )
+        )
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+    def view(self, out: np.ndarray, name: str) -> np.ndarray:
+        """One output of a flat output vector (or of a batch, rows = samples)."""
+        off, shape = self.outputs[name]
+        size = int(np.prod(shape))
+        block = out[..., off : off + size]
+        return (
+            block.reshape(*out.shape[:-1], *shape[::-1]).swapaxes(-1, -2)
+            if len(shape) == 2
+            else block
+        )
+
+
+# offsets of the fixed part of p
+JOINTS_AT = 0  # 5 x (point 3, direction 3)
+CENTRE_AT = 30  # spherical CMC centre (3); zeros for hinges
+LOAD_AT = 33  # load point (3), direction (3), in its body's reference coordinates
+SURFACES_AT = 39  # 3 x (centre 3, normal 3)
+POINTS_AT = 57  # then every tendon control point, 3 each
+
+
+def make_layout(
+    thumb: ThumbModel, tendons: Sequence[Tendon], load_body: str = "distal_phalanx"
+) -> Layout:
+    """The layout of a model's kernel."""
+    skel = thumb.skeleton
+    nodes, at, n_blocks = [], POINTS_AT, 0
+    for t in tendons:
+        ns = []
+        for p in t.points:
+            ns.append(Node(p.name, thumb.body_index(p.body), param=at))
+            at += 3
+        for b in t.blocks:
+            n_blocks += 1
+            if b.kind == "B":
+                assert b.joint is not None
+                j = JOINT_NAMES.index(b.joint)
+                parent = thumb.body_index(skel.joints[j].parent)
+                ns.append(Node(f"axis:{b.joint}", parent, axis_of=j, lever=0.0))
+                ns.append(Node(f"axis:{b.joint}+u", parent, axis_of=j, lever=1.0))
+        nodes.append(tuple(ns))
+    m, n = len(tendons), len(thumb.dof_names)
+    shapes: dict[str, tuple[int, ...]] = {
+        "length": (m,),
+        "moment_arm": (m, n),  # [m], row = muscle
+        "margin": (n_blocks,),
+        "tau_per_n": (n,),  # load moment per newton of load [N·m/N]
+        "reaction_force_map": (3 * 3, m),  # per surface: F = A f + b load [N]
+        "reaction_force_load": (3 * 3,),
+        "reaction_moment_map": (3 * 3, m),  # per surface: M = C f + d load [N·m]
+        "reaction_moment_load": (3 * 3,),
+        "surface_centre": (3 * 3,),
+        "surface_frame": (3 * 9,),  # per surface the joint frame, columns x y z
+        "axis_point": (n * 3,),
+        "axis_direction": (n * 3,),
+        "load_point": (3,),
+        "load_direction": (3,),
+    }
+    outputs, off = {}, 0
+    for name, shape in shapes.items():
+        outputs[name] = (off, shape)
+        off += int(np.prod(shape))
+    surf = tuple(
+        (
+            thumb.body_index(skel.surfaces[s].proximal),
+            thumb.body_index(skel.surfaces[s].first_distal),
+        )
+        for s in SURFACE_NAMES
+    )
+    return Layout(
+        spherical=thumb.spherical,
+        dof_names=thumb.dof_names,
+        bodies=thumb.bodies,
+        muscles=tuple(t.name for t in tendons),
+        nodes=tuple(nodes),
+        n_blocks=n_blocks,
+        load_body=thumb.body_index(load_body),
+        surface_bodies=surf,
+        n_params=at,
+        outputs=outputs,
+        n_out=off,
+    )
+
+
+def pack_geometry(
+    thumb: ThumbModel, tendons: Sequence[Tendon], load: Load | None = None
+) -> np.ndarray:
+    """The geometry vector ``p`` of a model (and of a load; zeros without one) [m]."""
+    skel = thumb.skeleton
+    parts = []
+    for j in skel.joints:
+        parts += [j.point, j.direction]
+    parts.append(skel.cmc_centre if skel.cmc_centre is not None else np.zeros(3))
+    if load is None:
+        parts += [np.zeros(3), np.zeros(3)]
+    else:
+        parts += [load.point, load.direction]
+    for s in SURFACE_NAMES:
+        parts += [skel.surfaces[s].centre, skel.surfaces[s].normal]
+    for t in tendons:
+        parts += [p.position for p in t.points]
+    return np.concatenate(parts).astype(float)
