@@ -13,8 +13,12 @@ Units: any consistent length unit (fivelink passes metres).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import casadi as ca
+if TYPE_CHECKING:
+    import casadi as ca
+else:
+    from ._lazy import casadi as ca
 import numpy as np
 
 #: Block E: radius of the dorsal arc as a multiple of its chord (the paper's heuristic 1.3).

@@ -10,10 +10,16 @@ frame at the reference posture, so a point fixed in body k with reference-postur
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+else:
+    from ._lazy import pinocchio as pin
 
 from .exceptions import AngleOutOfRange, InvalidValue, UnknownName
 from .spec import BALL_DOFS, BODY_NAMES, JOINT_NAMES, SURFACE_HINGES, Skeleton
@@ -35,25 +41,28 @@ class ThumbModel:
     """
 
     skeleton: Skeleton
-    model: pin.Model
     bodies: tuple[str, ...] = BODY_NAMES
     dof_names: tuple[str, ...] = JOINT_NAMES
-    data: pin.Data = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
 
-    def __post_init__(self) -> None:
-        if self.data is None:
-            object.__setattr__(self, "data", self.model.createData())
+    @cached_property
+    def model(self) -> pin.Model:
+        """The Pinocchio model (built on first use: the compiled kernel does not need it)."""
+        return _pinocchio_model(self.skeleton)
+
+    @cached_property
+    def data(self) -> pin.Data:
+        """One Pinocchio Data per model, reused (not shared across threads)."""
+        return self.model.createData()
 
     @property
     def spherical(self) -> bool:
         return self.skeleton.cmc_type == "spherical"
 
     def body_index(self, body: str) -> int:
-        """Pinocchio joint id that carries ``body`` (0 = trapezium), looked up by the frame of
-        that name."""
+        """Pinocchio joint id that carries ``body`` (0 = trapezium)."""
         if body not in self.bodies:
             raise UnknownName(f"body of model {self.skeleton.name}", body, self.bodies)
-        return int(self.model.frames[self.model.getFrameId(body)].parentJoint)
+        return self.bodies.index(body)  # = the parent joint of the frame named ``body`` (tested)
 
     def body_origin(self, body: str) -> np.ndarray:
         """Reference-posture position [m] of the origin of ``body``'s joint frame."""
@@ -90,12 +99,26 @@ class ThumbModel:
 
 
 def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
-    """Build the Pinocchio model: five ``RevoluteUnaligned`` joints in the paper's order
+    """The thumb model of a skeleton: five ``RevoluteUnaligned`` joints in the paper's order
     (``cmc_fe, cmc_aa, mp_fe, mp_aa, ip_fe``), each about its own axis through its own point;
     or, for a spherical CMC, a ``Spherical`` joint at the centre then the MP and IP hinges.
+    The Pinocchio model itself is built on first use (``ThumbModel.model``)."""
+    if skeleton.cmc_type == "spherical":
+        bodies: tuple[str, ...] = (
+            "trapezium",
+            "metacarpal",
+            "mp_link",
+            "proximal_phalanx",
+            "distal_phalanx",
+        )
+        dofs: tuple[str, ...] = (*BALL_DOFS, *JOINT_NAMES[2:])
+    else:
+        bodies, dofs = BODY_NAMES, tuple(JOINT_NAMES)
+    return ThumbModel(skeleton=skeleton, bodies=bodies, dof_names=dofs)
 
-    The links are massless (zero inertia): the model is for statics, and gravity is off.
-    """
+
+def _pinocchio_model(skeleton: Skeleton) -> pin.Model:
+    """The Pinocchio model; the links are massless (statics only) and gravity is off."""
     model = pin.Model()
     model.name = skeleton.name
     model.gravity = pin.Motion.Zero()
@@ -113,18 +136,9 @@ def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
         )
         previous = skeleton.cmc_centre
         hinges = skeleton.joints[2:]
-        bodies: tuple[str, ...] = (
-            "trapezium",
-            "metacarpal",
-            "mp_link",
-            "proximal_phalanx",
-            "distal_phalanx",
-        )
-        dofs: tuple[str, ...] = (*BALL_DOFS, *JOINT_NAMES[2:])
     else:
         parent, previous = 0, np.zeros(3)
         hinges = skeleton.joints
-        bodies, dofs = BODY_NAMES, tuple(JOINT_NAMES)
     for joint in hinges:
         parent = add(
             parent,
@@ -138,7 +152,7 @@ def build_thumb_model(skeleton: Skeleton) -> ThumbModel:
     if skeleton.cmc_type != "spherical":
         model.lowerPositionLimit = skeleton.lower.copy()
         model.upperPositionLimit = skeleton.upper.copy()
-    return ThumbModel(skeleton=skeleton, model=model, bodies=bodies, dof_names=dofs)
+    return model
 
 
 def axis_rotation(u: np.ndarray, angle: float) -> np.ndarray:

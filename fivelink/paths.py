@@ -12,79 +12,29 @@ Two independent routes to the moment arm of muscle i about hinge j:
   vector along it: the line of action where it crosses the hinge).
 
 A positive moment arm means tension flexes (F/E hinges) or abducts (Ab/Ad hinges).
-Inside: metres and radians; :func:`moment_arm_table_mm` gives mm.
+The virtual-work route runs in the fast kernel (:mod:`fivelink.kernel`); the geometric one
+(:func:`moment_arms_geometric`) is the independent cross-check. Inside: metres and radians.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
 
-import casadi as ca
+if TYPE_CHECKING:
+    import casadi as ca
+else:
+    from ._lazy import casadi as ca
 import numpy as np
 
 from . import blocks
-from .exceptions import PathGeometryError
+from .exceptions import InvalidValue, PathGeometryError
+from .kernel.layout import AXIS_LEVER
 from .model import ThumbModel, body_placements, check_q, dof_axes, point_in_world
-from .spec import JOINT_NAMES, Block, Tendon
-from .units import DEG, MM
-
-_AXIS_LEVER = 10.0 * MM  #: second axis node of a B block sits this far along the axis
-
-
-def _rodrigues(u: np.ndarray, angle: ca.SX) -> ca.SX:
-    k = ca.SX(np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]]))
-    return ca.SX.eye(3) + ca.sin(angle) * k + (1 - ca.cos(angle)) * (k @ k)
-
-
-def _skew(v: ca.SX) -> ca.SX:
-    return ca.vertcat(
-        ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0)
-    )
-
-
-def _exp_so3(w: ca.SX) -> ca.SX:
-    """exp([w]) to second order: exact value and first derivative at w = 0, which is all the
-    moment arms (derivatives at 0) use."""
-    k = _skew(w)
-    return ca.SX.eye(3) + k + 0.5 * (k @ k)
-
-
-def poe_transforms(
-    thumb: ThumbModel, q: ca.SX, delta: ca.SX | None = None
-) -> list[tuple[ca.SX, ca.SX]]:
-    """Rotation and translation (R_k, t_k) of each body k (``thumb.bodies`` order), such that
-    a point with reference-posture coordinates p is at R_k p + t_k: the paper's concatenated
-    rotations about arbitrary axes (eq. 2-4), written as a product of exponentials.
-
-    ``delta`` (one entry per equilibrium DOF, evaluated at 0) is a virtual displacement: a
-    hinge turns by q_j + delta_j; a spherical CMC turns further by the world rotation vector
-    delta[0:3] about its centre. Moment arms are -dL/d(delta) at delta = 0.
-    """
-    skel = thumb.skeleton
-    n = len(thumb.dof_names)
-    delta = ca.SX.zeros(n) if delta is None else delta
-    rot, trans = ca.SX.eye(3), ca.SX.zeros(3)
-    out = [(rot, trans)]
-    if thumb.spherical:
-        assert skel.cmc_centre is not None  # a spherical CMC has a centre
-        c = ca.SX(skel.cmc_centre)
-        rot = (
-            _exp_so3(delta[0:3])
-            @ _rodrigues(skel.joints[0].direction, q[0])
-            @ _rodrigues(skel.joints[1].direction, q[1])
-        )
-        trans = c - rot @ c
-        out.append((rot, trans))
-        hinges = [(skel.joints[k], q[k] + delta[k + 1]) for k in range(2, 5)]
-    else:
-        hinges = [(skel.joints[k], q[k] + delta[k]) for k in range(5)]
-    for joint, angle in hinges:
-        rk = _rodrigues(joint.direction, angle)
-        tk = ca.SX(joint.point) - rk @ ca.SX(joint.point)
-        rot, trans = rot @ rk, rot @ tk + trans
-        out.append((rot, trans))
-    return out
+from .spec import JOINT_NAMES, Block, Load, Tendon
+from .units import DEG
 
 
 @dataclass(frozen=True)
@@ -103,7 +53,7 @@ def _tendon_nodes(thumb: ThumbModel, tendon: Tendon) -> list[_Node]:
             assert b.joint is not None  # io checks that a B block names its hinge
             j = thumb.skeleton.joint(b.joint)
             nodes.append(_Node(f"axis:{b.joint}", j.parent, j.point))
-            nodes.append(_Node(f"axis:{b.joint}+u", j.parent, j.point + _AXIS_LEVER * j.direction))
+            nodes.append(_Node(f"axis:{b.joint}+u", j.parent, j.point + AXIS_LEVER * j.direction))
     return nodes
 
 
@@ -140,11 +90,16 @@ def tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[ca
 
 @dataclass(frozen=True)
 class PathModel:
-    """Compiled tendon paths of a thumb model: call the functions below with it.
+    """A thumb model with its tendons, ready for the functions below.
+
+    The fast kernel (:mod:`fivelink.kernel`: lengths, moment arms, load moments and reaction
+    maps as one compiled function of the posture, geometry an input) is found or built on
+    first use and shared by every model of the same structure; the CasADi functions of the
+    node forces (the geometric cross-check and the 3D view) are built on first use too.
 
     Attributes:
         thumb: The kinematic model.
-        tendons: The muscle-tendon units, in row order.
+        tendons: The muscle-tendon units, in column order.
         names: Their names.
         margin_labels: One label per building block (its validity margin).
     """
@@ -153,65 +108,57 @@ class PathModel:
     tendons: tuple[Tendon, ...]
     names: tuple[str, ...]
     margin_labels: tuple[str, ...]
-    f_q: ca.Function = field(repr=False)  # q -> (L, R, margins)
-    f_nodes: tuple[ca.Function, ...] = field(repr=False)  # nodes -> (L, dL/dnodes)
-    nodes: tuple[tuple[_Node, ...], ...] = field(repr=False)
-    _maps: dict = field(default_factory=dict, repr=False, compare=False)
 
-    def batch_function(self, n: int) -> ca.Function:
-        """``f_q`` mapped over n postures, on two threads (memoised)."""
-        if n not in self._maps:
-            self._maps[n] = self.f_q.map(n, "thread", 2)
-        return self._maps[n]
+    @cached_property
+    def engine(self):
+        """The kernel :class:`~fivelink.kernel.engine.Engine` of this model's structure."""
+        from .kernel.engine import engine_for
+
+        return engine_for(self.thumb, self.tendons)
+
+    def geometry(self, load: Load | None = None) -> np.ndarray:
+        """The kernel's geometry vector of this model (and of ``load``) [m]."""
+        from .kernel.layout import pack_geometry
+
+        return pack_geometry(self.thumb, self.tendons, load)
+
+    @cached_property
+    def _geometry0(self) -> np.ndarray:
+        return self.geometry()
+
+    @cached_property
+    def nodes(self) -> tuple[tuple[_Node, ...], ...]:
+        """Per tendon, the points its length depends on."""
+        return tuple(tuple(_tendon_nodes(self.thumb, t)) for t in self.tendons)
+
+    @cached_property
+    def f_nodes(self) -> tuple[ca.Function, ...]:
+        """Per tendon: node positions (3 k,) [m] -> (length, dL/dnodes)."""
+        out = []
+        for tendon, nodes in zip(self.tendons, self.nodes, strict=True):
+            sym = ca.SX.sym(f"{tendon.name}_nodes", 3 * len(nodes))
+            pos = {nd.name: sym[3 * i : 3 * i + 3] for i, nd in enumerate(nodes)}
+            length, _ = tendon_length(tendon, pos)
+            out.append(
+                ca.Function(f"{tendon.name}_nodes", [sym], [length, ca.gradient(length, sym)])
+            )
+        return tuple(out)
 
 
 def compile_paths(thumb: ThumbModel, tendons: Sequence[Tendon]) -> PathModel:
-    """Build the CasADi length and moment-arm functions of ``tendons`` on ``thumb``."""
-    q = ca.SX.sym("q", len(JOINT_NAMES))
-    delta = ca.SX.sym("delta", len(thumb.dof_names))
-    transforms = poe_transforms(thumb, q, delta)
-    lengths, margins, f_nodes, all_nodes = [], [], [], []
-    labels: list[str] = []
-    for tendon in tendons:
-        nodes = _tendon_nodes(thumb, tendon)
-        pos_q = {}
-        for nd in nodes:
-            rot, trans = transforms[thumb.body_index(nd.body)]
-            pos_q[nd.name] = rot @ ca.SX(nd.position) + trans
-        length, block_margins = tendon_length(tendon, pos_q)
-        lengths.append(length)
-        margins.extend(block_margins)
-        labels.extend(_block_label(tendon, i, b) for i, b in enumerate(tendon.blocks))
-        # The same length as a function of the node positions themselves.
-        sym = ca.SX.sym(f"{tendon.name}_nodes", 3 * len(nodes))
-        pos_p = {nd.name: sym[3 * i : 3 * i + 3] for i, nd in enumerate(nodes)}
-        length_p, _ = tendon_length(tendon, pos_p)
-        f_nodes.append(
-            ca.Function(f"{tendon.name}_nodes", [sym], [length_p, ca.gradient(length_p, sym)])
-        )
-        all_nodes.append(tuple(nodes))
-    lvec = ca.vertcat(*lengths)
-    outputs = [lvec, -ca.jacobian(lvec, delta), ca.vertcat(*margins)]
-    outputs = ca.substitute(outputs, [delta], [ca.SX.zeros(delta.shape[0])])
-    f_q = ca.Function(
-        "tendon_paths",
-        [q],
-        outputs,
-        ["q"],
-        ["length", "moment_arm", "margin"],
-    )
+    """The paths of ``tendons`` on ``thumb`` (names must be unique; the kernel is built or
+    loaded from the compile cache on first use)."""
+    names = [t.name for t in tendons]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InvalidValue(f"muscle names must be unique; repeated: {', '.join(dup)}")
+    labels = [_block_label(t, i, b) for t in tendons for i, b in enumerate(t.blocks)]
     return PathModel(
-        thumb=thumb,
-        tendons=tuple(tendons),
-        names=tuple(t.name for t in tendons),
-        margin_labels=tuple(labels),
-        f_q=f_q,
-        f_nodes=tuple(f_nodes),
-        nodes=tuple(all_nodes),
+        thumb=thumb, tendons=tuple(tendons), names=tuple(names), margin_labels=tuple(labels)
     )
 
 
-def _check_margins(pm: PathModel, margins: np.ndarray, q: np.ndarray) -> None:
+def check_margins(pm: PathModel, margins: np.ndarray, q: np.ndarray) -> None:
     bad = np.argwhere(~(margins > 0.0))
     if bad.size:
         row, k = (int(v) for v in bad[0]) if margins.ndim == 2 else (0, int(bad[0][0]))
@@ -237,26 +184,23 @@ def lengths_and_moment_arms(
     """
     q = np.asarray(q, dtype=float)
     check_q(pm.thumb.skeleton, q, allow_out_of_range=allow_out_of_range)
-    length, arm, margin = pm.f_q(q)
-    margin = np.asarray(margin).ravel()
-    _check_margins(pm, margin, q)
-    return np.asarray(length).ravel(), np.asarray(arm)
+    lay = pm.engine.layout
+    out = pm.engine.evaluate(q, pm._geometry0)
+    check_margins(pm, lay.view(out, "margin"), q)
+    return lay.view(out, "length").copy(), lay.view(out, "moment_arm").copy()
 
 
 def moment_arms_batch(
-    pm: PathModel, qs: np.ndarray, *, allow_out_of_range: bool = False
+    pm: PathModel, qs: np.ndarray, *, allow_out_of_range: bool = False, threads: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Lengths (N, m) [m] and moment arms (N, m, 5) [m] of N postures ``qs`` (N, 5) [rad] at
-    once (two threads)."""
+    """Lengths (N, m) [m] and moment arms (N, m, n_dof) [m] of N postures ``qs`` (N, 5)
+    [rad] at once (compiled, on all cores unless ``threads`` says otherwise)."""
     qs = np.atleast_2d(np.asarray(qs, dtype=float))
     check_q(pm.thumb.skeleton, qs, allow_out_of_range=allow_out_of_range)
-    n = qs.shape[0]
-    length, arm, margin = pm.batch_function(n)(qs.T)
-    margin = np.asarray(margin).T
-    _check_margins(pm, margin, qs)
-    m = len(pm.names)
-    arms = np.asarray(arm).reshape(m, n, len(pm.thumb.dof_names)).transpose(1, 0, 2)
-    return np.asarray(length).T, arms
+    lay = pm.engine.layout
+    out = pm.engine.evaluate_batch(qs, pm._geometry0, threads=threads)
+    check_margins(pm, lay.view(out, "margin"), qs)
+    return lay.view(out, "length").copy(), lay.view(out, "moment_arm").copy()
 
 
 @dataclass(frozen=True)

@@ -18,10 +18,10 @@ import numpy as np
 
 from .criteria import Criterion, SquaredStress, get_criterion, objective
 from .exceptions import InvalidValue, UnknownName
-from .model import body_placements
-from .paths import PathModel, lengths_and_moment_arms, node_forces
+from .model import check_q
+from .paths import PathModel, check_margins, node_forces
 from .spec import JOINT_NAMES, PCSA_SETS, Posture
-from .statics import AppliedLoad, load_moments, place_load
+from .statics import AppliedLoad
 from .units import CM2, DEG, MM, N_MM, N_PER_CM2
 from .version import __version__
 
@@ -58,6 +58,8 @@ class StressProblem:
         criterion: What the forces minimize (:mod:`fivelink.criteria`).
         provenance: Where every input came from: model name and file, tendon set, PCSA set,
             posture and its file, load, criterion, scenario (JSON-ready strings and numbers).
+        posture_map: The kernel's outputs at ``q`` with this load's geometry (SI; layout in
+            :mod:`fivelink.kernel.layout`): the reaction maps come from it.
     """
 
     muscles: tuple[str, ...]
@@ -75,6 +77,7 @@ class StressProblem:
     dof_names: tuple[str, ...] = JOINT_NAMES
     criterion: Criterion = field(default_factory=SquaredStress)
     provenance: Mapping[str, object] = field(default_factory=dict)
+    posture_map: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def scaled(self) -> ScaledQP:
         """The problem in the backends' units (mm, N, N·mm) with the criterion's weights."""
@@ -171,10 +174,17 @@ def build_problem(
             raise UnknownName("muscle", name, pm.names)
     overridden = q is not None and not np.array_equal(np.asarray(q, dtype=float), posture.q)
     q = posture.q if q is None else np.asarray(q, dtype=float)
-    lengths, arms = lengths_and_moment_arms(pm, q, allow_out_of_range=allow_out_of_range)
-    placements = body_placements(pm.thumb, q)
-    applied = place_load(pm.thumb, posture.load, load_n, placements)
-    tau = load_moments(pm.thumb, applied, placements)
+    check_q(pm.thumb.skeleton, q, allow_out_of_range=allow_out_of_range)
+    lay = pm.engine.layout
+    out = pm.engine.evaluate(q, pm.geometry(posture.load))
+    check_margins(pm, lay.view(out, "margin"), q)
+    lengths, arms = lay.view(out, "length"), lay.view(out, "moment_arm")
+    applied = AppliedLoad(
+        body=lay.load_body,
+        point=lay.view(out, "load_point").copy(),
+        force=load_n * lay.view(out, "load_direction"),
+    )
+    tau = load_n * lay.view(out, "tau_per_n")
     keep = [i for i, n in enumerate(pm.names) if n not in set(without)]
     scale = dict(pcsa_scale or {})
     for name, frac in scale.items():
@@ -204,6 +214,7 @@ def build_problem(
         lengths=lengths[keep],
         dof_names=pm.thumb.dof_names,
         criterion=crit,
+        posture_map=out,
         provenance={
             **paths_provenance(pm),
             "posture": posture.name,

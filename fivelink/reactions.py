@@ -8,7 +8,8 @@ makes the sum zero:
 .. math:: F_r = -\sum_k f_k, \qquad M_r = -\sum_k (p_k - c) \times f_k,
 
 with the moment taken about the surface centre c (a landmark of the proximal bone, see
-``[surfaces]`` in the model file). Reported in the trapezium frame and in a joint frame whose
+``[surfaces]`` in the model file). The sums are linear in the muscle forces: the kernel
+(:mod:`fivelink.kernel`) gives them as maps, checked against Pinocchio's RNEA in the tests. Reported in the trapezium frame and in a joint frame whose
 z axis is the proximal bone's long axis n (pointing distally): compression = F_r . n (> 0
 pushes the distal part distally, i.e. presses the surfaces together), shear = the rest.
 Because the muscles balance the hinge moments, M_r has no component about that joint's hinge
@@ -21,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import body_placements, dof_axes, point_in_world
 from .paths import PathModel
 from .problem import tendon_node_forces
 from .solution import Solution
@@ -70,13 +70,6 @@ class JointReaction:
         return float(np.hypot(*self.force_joint[:2]))
 
 
-def _joint_frame(normal: np.ndarray, volar: np.ndarray) -> np.ndarray:
-    z = normal / np.linalg.norm(normal)
-    x = volar - (volar @ z) * z
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
-
-
 def external_point_forces(
     pm: PathModel, solution: Solution, placements=None
 ) -> list[tuple[int, np.ndarray, np.ndarray]]:
@@ -89,29 +82,35 @@ def external_point_forces(
 
 
 def joint_reactions(pm: PathModel, solution: Solution) -> dict[str, JointReaction]:
-    """The CMC, MP and IP reactions at a solution (see module docstring)."""
-    thumb = pm.thumb
-    q = solution.problem.q
-    placements = body_placements(thumb, q)
-    axis_pts, axis_dirs = dof_axes(thumb, placements)
-    point_forces = external_point_forces(pm, solution, placements)
-    out = {}
-    for name in SURFACE_NAMES:
-        surf = thumb.skeleton.surfaces[name]
-        k0 = thumb.body_index(surf.proximal)
-        first = thumb.body_index(surf.first_distal)
-        centre = point_in_world(thumb, placements, surf.proximal, surf.centre)
-        rot = placements[k0].rotation
-        frame = _joint_frame(rot @ surf.normal, rot @ np.array([1.0, 0.0, 0.0]))
-        total_f, total_m = np.zeros(3), np.zeros(3)
-        for k, p, f in point_forces:
-            if k >= first:
-                total_f += f
-                total_m += np.cross(p - centre, f)
-        force, moment = -total_f, -total_m
+    """The CMC, MP and IP reactions at a solution (see module docstring), from the kernel's
+    linear maps F = A f + b |load|, M = C f + d |load| at the problem's posture."""
+    problem = solution.problem
+    lay = pm.engine.layout
+    out = problem.posture_map
+    if out is None:
+        raise ValueError("the problem has no kernel outputs (build it with build_problem)")
+    forces = np.zeros(len(pm.names))
+    for name, f in zip(problem.muscles, solution.forces, strict=True):
+        forces[pm.names.index(name)] = f
+    load = problem.load_n
+    fr = (
+        lay.view(out, "reaction_force_map") @ forces + lay.view(out, "reaction_force_load") * load
+    ).reshape(3, 3)
+    mr = (
+        lay.view(out, "reaction_moment_map") @ forces + lay.view(out, "reaction_moment_load") * load
+    ).reshape(3, 3)
+    centres = lay.view(out, "surface_centre").reshape(3, 3)
+    frames = lay.view(out, "surface_frame").reshape(3, 3, 3)
+    axis_pts = lay.view(out, "axis_point").reshape(-1, 3)
+    axis_dirs = lay.view(out, "axis_direction").reshape(-1, 3)
+    result = {}
+    for k, name in enumerate(SURFACE_NAMES):
+        force, moment, centre = fr[k].copy(), mr[k].copy(), centres[k].copy()
         hinge = []
-        for jname in thumb.surface_dofs(name):
-            j = thumb.dof_names.index(jname)
+        for jname in pm.thumb.surface_dofs(name):
+            j = pm.thumb.dof_names.index(jname)
             hinge.append((moment + np.cross(centre - axis_pts[j], force)) @ axis_dirs[j])
-        out[name] = JointReaction(name, force, moment, centre, frame, np.array(hinge))
-    return out
+        result[name] = JointReaction(
+            name, force, moment, centre, frames[k].T.copy(), np.array(hinge)
+        )
+    return result

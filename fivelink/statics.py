@@ -9,9 +9,14 @@ Units: SI (m, N, N·m).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+else:
+    from ._lazy import pinocchio as pin
 
 from .model import ThumbModel, body_placements, dof_axes, pinocchio_q, point_in_world
 from .spec import Load

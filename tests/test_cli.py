@@ -146,7 +146,7 @@ def test_solve_json_schema(capsys):
     assert code == 0
     doc = json.loads(out)
     assert SOLVE_KEYS <= set(doc)
-    assert doc["posture"] == "tip-pinch" and doc["load_N"] == 12.5 and doc["solver"] == "osqp"
+    assert doc["posture"] == "tip-pinch" and doc["load_N"] == 12.5 and doc["solver"] == "exact"
     assert set(doc["muscles"]) == set(MUSCLE_NAMES)
     for m in doc["muscles"].values():
         assert {"force_N", "stress_N_per_cm2", "pcsa_cm2"} <= set(m)

@@ -122,3 +122,10 @@ def test_bodies(thumb):
     names = [f.name for f in thumb.model.frames]
     for b in BODY_NAMES:
         assert b in names
+
+
+def test_body_index_is_the_pinocchio_frame_parent(thumb, sph_thumb):
+    for t in (thumb, sph_thumb):
+        for body in t.bodies:
+            frame = t.model.frames[t.model.getFrameId(body)]
+            assert t.body_index(body) == frame.parentJoint

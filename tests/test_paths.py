@@ -9,13 +9,14 @@ from hypothesis import given, settings
 
 import fivelink as fl
 from fivelink.exceptions import PathGeometryError
+from fivelink.kernel.layout import pack_geometry
+from fivelink.kernel.symbolic import joint_geometry, poe_transforms
 from fivelink.model import body_placements, dof_axes, point_in_world
 from fivelink.paths import (
     lengths_and_moment_arms,
     moment_arms_batch,
     moment_arms_geometric,
     node_forces,
-    poe_transforms,
 )
 from fivelink.spec import JOINT_NAMES, MUSCLE_NAMES
 from fivelink.units import DEG, MM
@@ -46,14 +47,15 @@ def test_virtual_work_equals_finite_differences(paths, skeleton):
             np.testing.assert_allclose(-(lp - lm) / (2 * h) / MM, arms[:, j] / MM, atol=1e-5)
 
 
-def test_poe_kinematics_equals_pinocchio(thumb):
-    qs = ca.SX.sym("q", 5)
-    f = ca.Function(
-        "T", [qs], [ca.vertcat(*[ca.vec(ca.horzcat(r, t)) for r, t in poe_transforms(thumb, qs)])]
-    )
+def test_poe_kinematics_equals_pinocchio(thumb, tendons):
+    p0 = pack_geometry(thumb, tendons)
+    qs, ps = ca.SX.sym("q", 5), ca.SX.sym("p", len(p0))
+    pts, dirs, centre = joint_geometry(ps)
+    tf = poe_transforms(thumb.spherical, pts, dirs, centre, qs, ca.SX.zeros(5))
+    f = ca.Function("T", [qs, ps], [ca.vertcat(*[ca.vec(ca.horzcat(r, t)) for r, t in tf])])
     rng = np.random.default_rng(2)
     for q in random_q(thumb.skeleton, rng, 20):
-        flat = np.asarray(f(q)).reshape(-1, 12)
+        flat = np.asarray(f(q, p0)).reshape(-1, 12)
         for k, placement in enumerate(body_placements(thumb, q)):
             rt = flat[k].reshape(4, 3).T  # columns of [R | t]
             rot, trans = rt[:, :3], rt[:, 3]

@@ -174,7 +174,7 @@ def test_bad_problem_input(paths, task_postures):
     with pytest.raises(InvalidValue, match="non-negative number of newtons"):
         build_problem(paths, task_postures["key-pinch"], load_n=float("nan"))
     with pytest.raises(
-        UnknownName, match="Unknown solver 'gurobi'. Available: clarabel, ipopt, osqp"
+        UnknownName, match="Unknown solver 'gurobi'. Available: clarabel, exact, ipopt, osqp"
     ):
         solve(build_problem(paths, task_postures["key-pinch"]), "gurobi")
     with pytest.raises(UnknownName, match="Unknown muscle 'EIP'"):

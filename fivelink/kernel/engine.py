@@ -49,7 +49,7 @@ class Engine:
     tendons: tuple[Tendon, ...]
     lib: ctypes.CDLL | None
     _function: object = field(default=None, repr=False)
-    _info: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    _info: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.intc), repr=False)
 
     def __post_init__(self) -> None:
         lay = self.layout

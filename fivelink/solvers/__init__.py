@@ -81,22 +81,11 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
         SolverFailed: the backend did not converge or its answer fails the checks.
     """
     backend = get_backend(solver)
-    check_feasible(problem)
     qp = problem.scaled()
-    reduced = independent_rows(qp)
-    if np.max(np.abs(qp.d)) == 0.0:
-        x0, status, elapsed = np.zeros(len(qp.h)), "zero load", 0.0
-    elif reduced.R.shape[0] >= len(qp.h):
-        # as many independent equations as muscles: the forces are determined, nothing to optimize
-        x0, status, elapsed = (
-            np.linalg.lstsq(reduced.R, reduced.d, rcond=None)[0],
-            "determined",
-            0.0,
-        )
+    if solver == "exact":
+        x0, status, elapsed = _solve_exact(problem, qp, backend)
     else:
-        start = time.perf_counter()
-        x0, status = backend(reduced)
-        elapsed = time.perf_counter() - start
+        x0, status, elapsed = _solve_general(problem, qp, solver, backend)
     result = refine(qp.R, qp.d, qp.h, qp.ub, x0)
     if not result.converged:
         raise SolverFailed(
@@ -118,6 +107,50 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
     )
     solution.check()
     return solution
+
+
+def _solve_exact(problem: StressProblem, qp: ScaledQP, backend):
+    """The exact kernel; its infeasibility verdict is diagnosed by NNLS, and a problem it
+    does not solve goes to the general backends (say so in the status)."""
+    from .exact import KernelInfeasible
+
+    start = time.perf_counter()
+    try:
+        x0, status = backend(qp)
+        return x0, status, time.perf_counter() - start
+    except KernelInfeasible:
+        check_feasible(problem)  # raises InfeasibleLoad with the unbalanced hinges
+        reason = "kernel NNLS and scipy disagree on feasibility"
+    except SolverFailed as exc:
+        reason = exc.status
+    for other in ("osqp", "clarabel"):
+        if BACKENDS[other].available():
+            try:
+                x0, status, elapsed = _solve_general(problem, qp, other, get_backend(other))
+                return x0, f"exact kernel: {reason}; solved by {other} ({status})", elapsed
+            except SolverFailed:
+                continue
+    raise SolverFailed("exact", reason, problem, hint="the general backends failed too")
+
+
+def _solve_general(problem: StressProblem, qp: ScaledQP, solver: str, backend):
+    """A general backend: NNLS feasibility first, redundant rows dropped."""
+    check_feasible(problem)
+    reduced = independent_rows(qp)
+    if np.max(np.abs(qp.d)) == 0.0:
+        x0, status, elapsed = np.zeros(len(qp.h)), "zero load", 0.0
+    elif reduced.R.shape[0] >= len(qp.h):
+        # as many independent equations as muscles: the forces are determined, nothing to optimize
+        x0, status, elapsed = (
+            np.linalg.lstsq(reduced.R, reduced.d, rcond=None)[0],
+            "determined",
+            0.0,
+        )
+    else:
+        start = time.perf_counter()
+        x0, status = backend(reduced)
+        elapsed = time.perf_counter() - start
+    return x0, status, elapsed
 
 
 __all__ = [

@@ -41,6 +41,13 @@ class Backend:
 BACKENDS: dict[str, Backend] = {
     b.name: b
     for b in (
+        Backend(
+            "exact",
+            ".exact",
+            "solve_exact",
+            ("numpy",),
+            "dedicated exact QP: semi-smooth Newton on the multipliers, exact line search",
+        ),
         Backend("osqp", ".cvxpy_", "solve_osqp", ("cvxpy", "osqp"), "OSQP (ADMM) through cvxpy"),
         Backend(
             "clarabel",

@@ -1,0 +1,25 @@
+"""The dedicated exact backend: semi-smooth Newton on the equilibrium multipliers with an exact
+line search (:mod:`fivelink.kernel.qp`; the compiled kernel runs the same method in C). It
+needs neither cvxpy nor scipy, so the default solve imports neither."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import SolverFailed
+from ..kernel import qp as kqp
+from ..problem import ScaledQP
+
+
+class KernelInfeasible(SolverFailed):
+    """The kernel's NNLS test found no admissible forces (the caller gives the diagnosis)."""
+
+
+def solve_exact(qp: ScaledQP) -> tuple[np.ndarray, str]:
+    """(forces [N], status) of the scaled QP, or raise."""
+    status, x, _lam, iterations, residual = kqp.solve_qp(qp.R, qp.d, qp.h, qp.ub)
+    if status == kqp.SOLVED:
+        return x, f"solved ({iterations} Newton iterations, residual {residual:.1e} N·mm)"
+    if status == kqp.INFEASIBLE:
+        raise KernelInfeasible("exact", kqp.STATUS_REASONS[status])
+    raise SolverFailed("exact", kqp.STATUS_REASONS[status])
