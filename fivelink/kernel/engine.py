@@ -172,6 +172,61 @@ class Engine:
         )
         return out
 
+    def single_call(self, skeleton, check_range, p, h, ub):
+        """A zero-argument C call solving one posture into preallocated buffers: (call,
+        buffers); write ``buffers["q"]`` and ``buffers["load"]`` first."""
+        assert self.lib is not None
+        m, n_dof = self.layout.m, self.layout.n_dof
+        buf = {
+            "q": np.zeros(5),
+            "load": np.zeros(1),
+            "forces": np.zeros((1, m)),
+            "status": np.zeros(1, dtype=np.intc),
+            "residual": np.zeros(1),
+            "rforce": np.zeros((1, 3, 3)),
+            "rmoment": np.zeros((1, 3, 3)),
+            "lam": np.zeros((1, n_dof)),
+            "iters": np.zeros(1, dtype=np.intc),
+            "qlo": np.ascontiguousarray(skeleton.lower, dtype=float),
+            "qhi": np.ascontiguousarray(skeleton.upper, dtype=float),
+            "p": np.ascontiguousarray(p, dtype=float),
+            "h": np.ascontiguousarray(h, dtype=float),
+            "ub": np.ascontiguousarray(ub, dtype=float),
+        }
+        ip = ctypes.POINTER(ctypes.c_int)
+        zero = ctypes.c_long(0)
+        args = (
+            ctypes.c_int(1),
+            ctypes.c_int(1),
+            self._info.ctypes.data_as(ip),
+            _ptr(buf["q"]),
+            zero,
+            _ptr(buf["qlo"]),
+            _ptr(buf["qhi"]),
+            ctypes.c_int(int(check_range)),
+            _ptr(buf["p"]),
+            zero,
+            _ptr(buf["load"]),
+            zero,
+            _ptr(buf["h"]),
+            zero,
+            _ptr(buf["ub"]),
+            zero,
+            _ptr(buf["forces"]),
+            buf["status"].ctypes.data_as(ip),
+            _ptr(buf["residual"]),
+            _ptr(buf["rforce"]),
+            _ptr(buf["rmoment"]),
+            _ptr(buf["lam"]),
+            buf["iters"].ctypes.data_as(ip),
+        )
+        fn = self.lib.fl_solve_batch
+
+        def call() -> None:
+            fn(*args)
+
+        return call, buf
+
     def _solve_batch_python(self, q, qlo, qhi, check_range, args, strides, out):
         """The same as ``fl_solve_batch``, one sample at a time (no compiler)."""
         lay = self.layout

@@ -24,7 +24,7 @@ import numpy as np
 #: Reason of each status code (``BatchResult.status``).
 STATUS_REASONS = {
     SOLVED: "solved: equilibrium residual and KKT conditions hold",
-    INFEASIBLE: "no admissible muscle forces balance the load (dual ray: Farkas certificate)",
+    INFEASIBLE: "no admissible muscle forces balance the load (non-negative least squares)",
     NOT_CONVERGED: "the exact kernel did not converge (near-infeasible or degenerate)",
     CHECK_FAILED: "the equilibrium residual check failed",
     BAD_GEOMETRY: "a tendon building block has no valid geometry in this posture",

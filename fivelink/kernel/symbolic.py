@@ -100,13 +100,29 @@ def node_reference(layout_node, p: ca.SX, pts, dirs) -> ca.SX:
     return p[layout_node.param : layout_node.param + 3]
 
 
-def build_function(layout: Layout, tendons: Sequence[Tendon]) -> ca.Function:
-    """The kernel function ``posture_map(q[5], p[n_params]) -> out[n_out]``."""
+def _dof_first_body(layout: Layout, j: int) -> int:
+    """The first body that DOF j moves (the nodes on it and distal of it feel a turn of j)."""
+    if layout.spherical:
+        return 1 if j < 3 else j - 1
+    return j + 1
+
+
+def build_function(layout: Layout, tendons: Sequence[Tendon], *, ad: bool = False) -> ca.Function:
+    """The kernel function ``posture_map(q[5], p[n_params]) -> out[n_out]``.
+
+    Moment arms are virtual work, :math:`r_j = -\\partial L / \\partial \\delta_j`, by the
+    chain rule through the nodes: a unit turn about DOF j moves a node k distal of it with
+    velocity :math:`u_j \times (p_k - a_j)`, so
+    :math:`r_j = \\sum_k n_k \\cdot (u_j \times (p_k - a_j))` with
+    :math:`n_k = -\\partial L / \\partial p_k`, the forces the reactions use too (a third of
+    the work of differentiating through the kinematics). ``ad=True`` differentiates through
+    the kinematics instead (CasADi AD; the tests hold the two equal).
+    """
     from ..paths import tendon_length
 
     q = ca.SX.sym("q", 5)
     p = ca.SX.sym("p", layout.n_params)
-    delta = ca.SX.sym("delta", layout.n_dof)
+    delta = ca.SX.sym("delta", layout.n_dof) if ad else ca.SX.zeros(layout.n_dof)
     pts, dirs, centre = joint_geometry(p)
     tf = poe_transforms(layout.spherical, pts, dirs, centre, q, delta)
     lengths, margins = [], []
@@ -128,17 +144,29 @@ def build_function(layout: Layout, tendons: Sequence[Tendon]) -> ca.Function:
         node_pos.append([world[nd.name] for nd in nodes])
         node_force.append([-grad[3 * i : 3 * i + 3] for i in range(len(nodes))])
     lvec = ca.vertcat(*lengths)
-    arms = -ca.jacobian(lvec, delta)  # (m, n_dof)
+    ap, ax = dof_axes(layout.spherical, pts, dirs, centre, tf)
+    if ad:
+        arms = -ca.jacobian(lvec, delta)  # (m, n_dof)
+    else:
+        rows = []
+        for nodes, pos, frc in zip(layout.nodes, node_pos, node_force, strict=True):
+            row = []
+            for j in range(layout.n_dof):
+                first, r = _dof_first_body(layout, j), ca.SX(0.0)
+                for nd, pk, fk in zip(nodes, pos, frc, strict=True):
+                    if nd.body >= first:
+                        r += ca.dot(fk, ca.cross(ax[j], pk - ap[j]))
+                row.append(r)
+            rows.append(ca.horzcat(*row))
+        arms = ca.vertcat(*rows)
     # load: point and direction fixed in its body
     rl, tl = tf[layout.load_body]
     load_point = rl @ p[LOAD_AT : LOAD_AT + 3] + tl
     load_dir = rl @ p[LOAD_AT + 3 : LOAD_AT + 6]
-    ap, ad = dof_axes(layout.spherical, pts, dirs, centre, tf)
     tau = []
     for j in range(layout.n_dof):
-        first = 1 if layout.spherical and j < 3 else (j - 1 if layout.spherical else j + 1)
-        moment = ca.dot(ca.cross(load_point - ap[j], load_dir), ad[j])
-        tau.append(moment if layout.load_body >= first else ca.SX(0.0))
+        moment = ca.dot(ca.cross(load_point - ap[j], load_dir), ax[j])
+        tau.append(moment if layout.load_body >= _dof_first_body(layout, j) else ca.SX(0.0))
     # reactions of each surface on the distal free body
     fmap, fload, mmap, mload, centres, frames = [], [], [], [], [], []
     for s, (k0, first) in zip(SURFACE_NAMES, layout.surface_bodies, strict=True):
@@ -178,12 +206,13 @@ def build_function(layout: Layout, tendons: Sequence[Tendon]) -> ca.Function:
         "surface_centre": ca.vertcat(*centres),
         "surface_frame": ca.vertcat(*frames),
         "axis_point": ca.vertcat(*ap),
-        "axis_direction": ca.vertcat(*ad),
+        "axis_direction": ca.vertcat(*ax),
         "load_point": load_point,
         "load_direction": load_dir,
     }
     assert list(parts) == list(layout.outputs)
     out = ca.densify(ca.vertcat(*parts.values()))
-    out = ca.substitute(out, delta, ca.SX.zeros(layout.n_dof))
+    if ad:
+        out = ca.substitute(out, delta, ca.SX.zeros(layout.n_dof))
     assert out.shape[0] == layout.n_out
     return ca.Function("posture_map", [q, p], [out], ["q", "p"], ["out"])

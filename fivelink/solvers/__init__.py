@@ -136,6 +136,12 @@ def _solve_exact(problem: StressProblem, qp: ScaledQP, backend):
 def _solve_general(problem: StressProblem, qp: ScaledQP, solver: str, backend):
     """A general backend: NNLS feasibility first, redundant rows dropped."""
     check_feasible(problem)
+    return backend_solve(qp, backend)
+
+
+def backend_solve(qp: ScaledQP, backend) -> tuple[np.ndarray, str, float]:
+    """(x0 [N], status, wall time [s]) of a general backend on a feasible QP, redundant rows
+    dropped (IPOPT refuses them); the caller refines and checks."""
     reduced = independent_rows(qp)
     if np.max(np.abs(qp.d)) == 0.0:
         x0, status, elapsed = np.zeros(len(qp.h)), "zero load", 0.0
@@ -158,6 +164,7 @@ __all__ = [
     "FEASIBILITY_TOL_NMM",
     "SOLVERS",
     "available_solvers",
+    "backend_solve",
     "check_feasible",
     "closest_balance",
     "get_backend",

@@ -1,0 +1,311 @@
+"""Many postures at once on the compiled kernel: ``solve_batch`` -> :class:`BatchResult`.
+
+No Python loop per sample: the kernel evaluates, solves and applies the reaction maps for all
+N samples in C on every core (OpenMP). Samples the exact kernel does not solve (near-
+infeasible or degenerate) are re-solved by a general backend and marked ``fallback``; samples
+no admissible forces balance are ``status == INFEASIBLE``. Nothing fails silently: every
+sample has a status with its reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .criteria import Criterion, get_criterion
+from .exceptions import InvalidValue, UnknownName
+from .kernel import qp as kqp
+from .paths import PathModel
+from .problem import ScaledQP, check_load
+from .spec import PCSA_SETS, SURFACE_NAMES, Load, Posture
+from .units import CM2, N_PER_CM2
+
+#: Status codes of ``BatchResult.status`` and what they mean.
+STATUS_REASONS: Mapping[int, str] = kqp.STATUS_REASONS
+SOLVED, INFEASIBLE = kqp.SOLVED, kqp.INFEASIBLE
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Forces and reactions of N samples.
+
+    Attributes:
+        muscles: Column names of ``forces_N`` (= ``paths.names``; removed muscles carry 0).
+        dof_names: The equilibrium DOFs.
+        forces_N: Muscle forces (N, m) [N] (zeros where not ok).
+        ok: Solved (N,).
+        status: Status code per sample (N,); ``STATUS_REASONS[code]`` says why.
+        residual_Nmm: Equilibrium residual max |R f + tau| (N,) [N·mm].
+        reaction_forces_N: CMC, MP, IP reaction forces (N, 3, 3) [N], trapezium frame.
+        reaction_moments_Nmm: Reaction moments about the surface centres (N, 3, 3) [N·mm].
+        iterations: Newton iterations (N,).
+        fallback: Solved by a general backend after the kernel did not converge (N,).
+        compiled: The kernel ran compiled C (False: the interpreted fallback).
+    """
+
+    muscles: tuple[str, ...]
+    dof_names: tuple[str, ...]
+    forces_N: np.ndarray
+    ok: np.ndarray
+    status: np.ndarray
+    residual_Nmm: np.ndarray
+    reaction_forces_N: np.ndarray
+    reaction_moments_Nmm: np.ndarray
+    iterations: np.ndarray
+    fallback: np.ndarray
+    compiled: bool
+    surfaces: tuple[str, ...] = SURFACE_NAMES
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    def reason(self, k: int) -> str:
+        """Why sample k has its status."""
+        return STATUS_REASONS[int(self.status[k])]
+
+    def counts(self) -> dict[str, int]:
+        """Reason -> number of samples."""
+        codes, n = np.unique(self.status, return_counts=True)
+        return {STATUS_REASONS[int(c)]: int(k) for c, k in zip(codes, n, strict=True)}
+
+
+def _rows(value, width: int, what: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.shape[-1:] != (width,) or a.ndim > 2:
+        raise InvalidValue(f"{what} must have shape ({width},) or (N, {width}), got {a.shape}")
+    return a
+
+
+class SingleResult(NamedTuple):
+    """One posture from :meth:`PostureSolver.__call__` (arrays are copies)."""
+
+    status: int
+    forces_N: np.ndarray  # (m,)
+    reaction_forces_N: np.ndarray  # (3, 3): cmc, mp, ip x (x, y, z), trapezium frame
+    reaction_moments_Nmm: np.ndarray  # (3, 3)
+    residual_Nmm: float
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED
+
+
+class PostureSolver:
+    """A model, a load and the solve settings, prepared once; then one call per posture
+    (:meth:`__call__`, the fastest path: one C call into preallocated buffers) or per batch
+    (:meth:`batch`). Build with :func:`posture_solver`."""
+
+    def __init__(self, paths, p, h, ub, check_range, threads) -> None:
+        self.paths, self.p, self.h, self.ub = paths, p, h, ub
+        self.check_range, self.threads = check_range, threads
+        self._single = None
+
+    def batch(self, q: np.ndarray, load_n: float | np.ndarray = 10.0) -> BatchResult:
+        """N postures (N, 5) [rad] at loads [N] (scalar or (N,))."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if q.ndim != 2 or q.shape[1] != 5:
+            raise InvalidValue(f"q must have shape (N, 5) [rad], got {q.shape}")
+        n = q.shape[0]
+        loads = np.broadcast_to(np.asarray(load_n, dtype=float), (n,)).copy()
+        for a, what in ((self.p, "geometry"), (self.h, "pcsa"), (self.ub, "pcsa")):
+            if a.ndim == 2 and a.shape[0] != n:
+                raise InvalidValue(f"per-sample {what} has {a.shape[0]} rows for {n} postures")
+        eng, skel = self.paths.engine, self.paths.thumb.skeleton
+        raw = eng.solve_batch(
+            q,
+            skel.lower,
+            skel.upper,
+            self.check_range,
+            self.p,
+            loads,
+            self.h,
+            self.ub,
+            self.threads,
+        )
+        status = raw["status"].astype(int)
+        fallback = np.zeros(n, dtype=bool)
+        for k in np.flatnonzero((status == kqp.NOT_CONVERGED) | (status == kqp.CHECK_FAILED)):
+            pk, hk, uk = (a if a.ndim == 1 else a[k] for a in (self.p, self.h, self.ub))
+            res = _fallback(eng, q[k], pk, loads[k], hk, uk)
+            if res is not None:
+                (
+                    status[k],
+                    raw["forces"][k],
+                    raw["rforce"][k],
+                    raw["rmoment"][k],
+                    raw["residual"][k],
+                ) = res
+                fallback[k] = status[k] == SOLVED
+        return BatchResult(
+            muscles=self.paths.names,
+            dof_names=self.paths.thumb.dof_names,
+            forces_N=raw["forces"],
+            ok=status == SOLVED,
+            status=status,
+            residual_Nmm=raw["residual"],
+            reaction_forces_N=raw["rforce"],
+            reaction_moments_Nmm=raw["rmoment"],
+            iterations=raw["iters"],
+            fallback=fallback,
+            compiled=eng.compiled,
+        )
+
+    def __call__(self, q: np.ndarray, load_n: float = 10.0) -> SingleResult:
+        """One posture q (5,) [rad] at load_n [N]."""
+        if self.p.ndim == 2 or self.h.ndim == 2 or not self.paths.engine.compiled:
+            r = self.batch(np.asarray(q, dtype=float)[None], load_n)
+            return SingleResult(
+                int(r.status[0]),
+                r.forces_N[0],
+                r.reaction_forces_N[0],
+                r.reaction_moments_Nmm[0],
+                float(r.residual_Nmm[0]),
+            )
+        if self._single is None:
+            self._single = self.paths.engine.single_call(
+                self.paths.thumb.skeleton, self.check_range, self.p, self.h, self.ub
+            )
+        call, buf = self._single
+        buf["q"][:] = q
+        buf["load"][0] = load_n
+        call()
+        st = int(buf["status"][0])
+        if st in (kqp.NOT_CONVERGED, kqp.CHECK_FAILED):
+            r = self.batch(np.asarray(q, dtype=float)[None], load_n)
+            return SingleResult(
+                int(r.status[0]),
+                r.forces_N[0],
+                r.reaction_forces_N[0],
+                r.reaction_moments_Nmm[0],
+                float(r.residual_Nmm[0]),
+            )
+        return SingleResult(
+            st,
+            buf["forces"][0].copy(),
+            buf["rforce"][0].copy(),
+            buf["rmoment"][0].copy(),
+            float(buf["residual"][0]),
+        )
+
+
+def posture_solver(
+    paths: PathModel,
+    *,
+    posture: Posture | None = None,
+    load: Load | None = None,
+    pcsa_set: str = PCSA_SETS[0],
+    sigma_max: float | None = None,
+    without: Sequence[str] = (),
+    pcsa_scale: Mapping[str, float] | None = None,
+    criterion: str | Criterion = "stress2",
+    geometry: np.ndarray | None = None,
+    pcsa: np.ndarray | None = None,
+    allow_out_of_range: bool = False,
+    threads: int | None = None,
+) -> PostureSolver:
+    """Prepare the solve of a model under a load (see :func:`solve_batch` for the
+    arguments); per-sample ``geometry`` (N, P) and ``pcsa`` (N, m) fix N."""
+    if load is None:
+        if posture is None or posture.load is None:
+            raise InvalidValue("the batch solver needs a posture with a [load] table, or load=")
+        load = posture.load
+    if pcsa_set not in PCSA_SETS:
+        raise UnknownName("PCSA set", pcsa_set, PCSA_SETS)
+    crit = get_criterion(criterion)
+    m = len(paths.names)
+    for name in (*without, *(pcsa_scale or {})):
+        if name not in paths.names:
+            raise UnknownName("muscle", name, paths.names)
+    area = (
+        np.array([t.pcsa[pcsa_set] for t in paths.tendons])
+        if pcsa is None
+        else _rows(pcsa, m, "pcsa")
+    )
+    if not np.all(np.isfinite(area) & (area > 0)):
+        raise InvalidValue("PCSA values must be positive and finite [m^2]")
+    area = area * np.array([float((pcsa_scale or {}).get(t, 1.0)) for t in paths.names])
+    h = crit.weights(area / CM2)
+    if sigma_max is None:
+        ub = np.full(area.shape, np.inf)
+    else:
+        if not np.isfinite(sigma_max) or sigma_max <= 0:
+            raise InvalidValue(f"sigma_max must be a positive number of N/cm^2, got {sigma_max}")
+        ub = sigma_max * N_PER_CM2 * area
+    ub = np.where(np.array([t in set(without) for t in paths.names]), 0.0, ub)
+    p = (
+        paths.geometry(load)
+        if geometry is None
+        else _rows(geometry, paths.engine.layout.n_params, "geometry")
+    )
+    return PostureSolver(paths, p, h, ub, not allow_out_of_range, threads)
+
+
+def solve_batch(
+    paths: PathModel, q: np.ndarray, *, load_n: float | np.ndarray = 10.0, **settings
+) -> BatchResult:
+    """Solve N postures in one call.
+
+    Args:
+        paths: The model.
+        q: Posture angles (N, 5) [rad], ``JOINT_NAMES`` order (a spherical CMC takes its
+            orientation from the two CMC angles).
+        load_n: Load magnitude [N], a scalar or (N,).
+        **settings: ``posture`` (gives the load's point and direction) or ``load``;
+            ``pcsa_set``, ``sigma_max`` [N/cm^2], ``without``, ``pcsa_scale``,
+            ``criterion``; per-sample ``geometry`` (N, P) [m] (``paths.geometry(load)`` is the
+            template, layout in :mod:`fivelink.kernel.layout`) and ``pcsa`` (N, m) [m^2];
+            ``allow_out_of_range``; ``threads`` (default: every core).
+    """
+    if np.isscalar(load_n):
+        check_load(float(load_n))
+    return posture_solver(paths, **settings).batch(q, load_n)
+
+
+def _fallback(eng, q, p, load_n, h, ub):
+    """One sample the kernel did not solve: NNLS verdict, then a general backend, refined
+    and checked. (status, forces, reaction forces, moments, residual), or None."""
+    from .activeset import refine
+    from .solvers import BACKENDS, backend_solve, closest_balance, get_backend
+
+    lay = eng.layout
+    out = eng.evaluate(q, p)
+    R = lay.view(out, "moment_arm").T * 1e3  # noqa: N806
+    d = -lay.view(out, "tau_per_n") * load_n * 1e3
+    keep = ub > 0.0
+    qp = ScaledQP(R=R[:, keep], d=d, h=h[keep], ub=ub[keep])
+    _, resid = closest_balance(qp)
+    if np.max(np.abs(resid), initial=0.0) > 1e-7 * max(1.0, float(np.max(np.abs(d))) / 1e3):
+        return (
+            kqp.INFEASIBLE,
+            np.zeros(len(h)),
+            np.full((3, 3), np.nan),
+            np.full((3, 3), np.nan),
+            np.nan,
+        )
+    for name in ("osqp", "clarabel"):
+        if not BACKENDS[name].available():
+            continue
+        try:
+            x0, _status, _t = backend_solve(qp, get_backend(name))
+        except Exception:  # noqa: BLE001 - a failing backend: try the next
+            continue
+        result = refine(qp.R, qp.d, qp.h, qp.ub, x0)
+        residual = float(np.max(np.abs(qp.R @ result.x - qp.d), initial=0.0))
+        if result.converged and residual <= 1e-9 * max(
+            1.0, float(np.max(np.abs(qp.R) @ result.x + np.abs(qp.d))) / 1e3
+        ):
+            x = np.zeros(len(h))
+            x[keep] = result.x
+            f = (
+                lay.view(out, "reaction_force_map") @ x
+                + lay.view(out, "reaction_force_load") * load_n
+            )
+            mo = (
+                lay.view(out, "reaction_moment_map") @ x
+                + lay.view(out, "reaction_moment_load") * load_n
+            )
+            return SOLVED, x, f.reshape(3, 3), mo.reshape(3, 3) * 1e3, residual
+    return None
