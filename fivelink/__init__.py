@@ -9,6 +9,7 @@ the infeasibility diagnosis, a plot or a view needs them.
 from __future__ import annotations
 
 from . import criteria, io, report, study, whatif
+from .batch import STATUS_REASONS, BatchResult, PostureSolver, posture_solver, solve_batch
 from .criteria import CRITERIA, SquaredForce, SquaredStress
 from .exceptions import FivelinkError, InfeasibleLoad, SolverFailed
 from .io import available, load_posture, load_skeleton, load_tendon, load_tendons
@@ -41,6 +42,11 @@ from .version import __version__
 from .view import build_scene, view
 
 __all__ = [
+    "STATUS_REASONS",
+    "BatchResult",
+    "PostureSolver",
+    "posture_solver",
+    "solve_batch",
     "BACKENDS",
     "BODY_NAMES",
     "CRITERIA",

@@ -9,7 +9,7 @@ sample has a status with its reason.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -101,7 +101,7 @@ class PostureSolver:
     def __init__(self, paths, p, h, ub, check_range, threads) -> None:
         self.paths, self.p, self.h, self.ub = paths, p, h, ub
         self.check_range, self.threads = check_range, threads
-        self._single = None
+        self._single: tuple[Callable[[], None], dict[str, np.ndarray]] | None = None
 
     def batch(self, q: np.ndarray, load_n: float | np.ndarray = 10.0) -> BatchResult:
         """N postures (N, 5) [rad] at loads [N] (scalar or (N,))."""
@@ -259,8 +259,8 @@ def solve_batch(
             template, layout in :mod:`fivelink.kernel.layout`) and ``pcsa`` (N, m) [m^2];
             ``allow_out_of_range``; ``threads`` (default: every core).
     """
-    if np.isscalar(load_n):
-        check_load(float(load_n))
+    if np.ndim(load_n) == 0:
+        check_load(float(np.asarray(load_n)))
     return posture_solver(paths, **settings).batch(q, load_n)
 
 

@@ -226,9 +226,27 @@ static double nnls(int r, int c, const double *A, const double *b, double *x) {
                 }
                 tr += N[a * np_ + a];
             }
-            if (chol_solve(np_, N, y, 1e-14 * (tr > 0.0 ? tr / np_ : 1.0)) != 0) {
+            double Nc[FL_CMAX * FL_CMAX], reg = 1e-14 * (tr > 0.0 ? tr / np_ : 1.0);
+            memcpy(Nc, N, sizeof(double) * np_ * np_);
+            if (chol_solve(np_, Nc, y, reg) != 0) {
                 P[best] = 0;
                 break;
+            }
+            for (int refine = 0; refine < 2; ++refine) { /* iterative refinement: A^T A squares cond */
+                double rr[FL_RMAX], dy[FL_CMAX];
+                for (int i = 0; i < r; ++i) {
+                    double t = b[i];
+                    for (int a = 0; a < np_; ++a) t -= A[i * c + idx[a]] * y[a];
+                    rr[i] = t;
+                }
+                for (int a = 0; a < np_; ++a) {
+                    double t = 0.0;
+                    for (int i = 0; i < r; ++i) t += A[i * c + idx[a]] * rr[i];
+                    dy[a] = t;
+                }
+                memcpy(Nc, N, sizeof(double) * np_ * np_);
+                if (chol_solve(np_, Nc, dy, reg) != 0) break;
+                for (int a = 0; a < np_; ++a) y[a] += dy[a];
             }
             for (int j = 0; j < c; ++j) z[j] = 0.0;
             int ok = 1;
@@ -333,7 +351,7 @@ int fl_qp(int n, int m, const double *R, const double *d, const double *h, const
             gmax = fmax(gmax, fabs(g[j]));
         }
         double tol = 1e-9 * fmax(1.0, moments / 1e3);
-        if (gmax <= 1e-4 * tol || (gmax <= tol && (gmax >= prev || stalls >= 2))) {
+        if (gmax <= 1e-6 * tol || (gmax <= tol && stalls >= 3)) {
             status = FL_SOLVED;
             break;
         }
@@ -353,6 +371,20 @@ int fl_qp(int n, int m, const double *R, const double *d, const double *h, const
             lmax = fmax(lmax, fabs(lam[j]));
         }
         if (lmax > 1e8 * fmax(1.0, lam0)) break; /* diverging: the dual is unbounded */
+    }
+    /* polish: full Newton steps on the final free set, kept while they lower the residual */
+    for (int pol = 0; pol < 3 && status == FL_SOLVED; ++pol) {
+        double trial[FL_NMAX], s2[FL_MMAX], x2[FL_MMAX], g2[FL_NMAX];
+        int free2[FL_MMAX];
+        primal(n, m, R, d, h, ub, lam, s, x, free_, g);
+        double g0 = 0.0, g1 = 0.0;
+        for (int j = 0; j < n; ++j) g0 = fmax(g0, fabs(g[j]));
+        if (g0 == 0.0 || newton(n, m, R, h, free_, g, delta) != 0) break;
+        for (int j = 0; j < n; ++j) trial[j] = lam[j] + delta[j];
+        primal(n, m, R, d, h, ub, trial, s2, x2, free2, g2);
+        for (int j = 0; j < n; ++j) g1 = fmax(g1, fabs(g2[j]));
+        if (!(g1 < g0)) break;
+        for (int j = 0; j < n; ++j) lam[j] = trial[j];
     }
     primal(n, m, R, d, h, ub, lam, s, x, free_, g);
     double gmax = 0.0, moments = dmax;
@@ -476,6 +508,8 @@ int fl_solve_batch(int N, int nthreads, const int *lay, const double *q, long q_
                             for (int i = 0; i < m; ++i) R[j * m + i] = o[lay[L_ARM] + j * m + i] * 1e3;
                         }
                         st = fl_qp(n, m, R, d, hk, uk, xk, lamk, &iters[k], &residual[k]);
+                        if (st != FL_SOLVED)
+                            for (int i = 0; i < m; ++i) xk[i] = 0.0; /* no forces without a solution */
                         if (st == FL_SOLVED) {
                             for (int r = 0; r < 9; ++r) {
                                 double f = o[lay[L_FLOAD] + r] * lk, mo = o[lay[L_MLOAD] + r] * lk;

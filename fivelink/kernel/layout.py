@@ -21,7 +21,7 @@ from ..model import ThumbModel
 from ..spec import JOINT_NAMES, SURFACE_NAMES, Load, Tendon
 
 #: Bumped whenever the generated function or the C kernel changes meaning.
-KERNEL_VERSION = "2"
+KERNEL_VERSION = "5"
 #: The second node of a B block sits this far along its hinge axis [m] (as ``paths``).
 AXIS_LEVER = 10e-3
 

@@ -119,6 +119,8 @@ def nnls(A, b):  # noqa: N803
                 passive[best] = False
                 break
             y = np.linalg.solve(ch.T, np.linalg.solve(ch, ap.T @ b))
+            for _ in range(2):  # iterative refinement: the normal equations square cond
+                y = y + np.linalg.solve(ch.T, np.linalg.solve(ch, ap.T @ (b - ap @ y)))
             z = np.zeros(c)
             z[idx] = y
             if np.all(y > 0.0):
@@ -174,7 +176,7 @@ def solve_qp(R, d, h, ub):
         s, x, free, g = _primal(R, d, h, ub, lam)
         gmax = float(np.max(np.abs(g), initial=0.0))
         tol = _tolerance(R, d, x)
-        if gmax <= 1e-4 * tol or (gmax <= tol and (gmax >= prev or stalls >= 2)):
+        if gmax <= 1e-6 * tol or (gmax <= tol and stalls >= 3):
             status = SOLVED
             break
         if gmax >= prev:
@@ -192,6 +194,19 @@ def solve_qp(R, d, h, ub):
         lam = lam + t * delta
         if float(np.max(np.abs(lam))) > 1e8 * max(1.0, lam0):
             break  # diverging: the dual is unbounded
+    for _ in range(3):  # polish: full Newton steps on the final free set, while they help
+        if status != SOLVED:
+            break
+        s, x, free, g = _primal(R, d, h, ub, lam)
+        g0 = float(np.max(np.abs(g), initial=0.0))
+        delta = _newton(R, h, free, g) if g0 > 0.0 else None
+        if delta is None:
+            break
+        trial = lam + delta
+        g1 = float(np.max(np.abs(_primal(R, d, h, ub, trial)[3]), initial=0.0))
+        if not g1 < g0:
+            break
+        lam = trial
     s, x, free, g = _primal(R, d, h, ub, lam)
     gmax = float(np.max(np.abs(g), initial=0.0))
     if status == SOLVED and not gmax <= _tolerance(R, d, x):
