@@ -10,7 +10,7 @@ $(BIN)/fivelink: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(BIN)/fivelink
 
-.PHONY: report test lint bench golden
+.PHONY: report test lint bench bench-opensim golden
 report: $(BIN)/fivelink
 	$(BIN)/fivelink report
 
@@ -21,6 +21,15 @@ test: $(BIN)/fivelink
 
 bench: $(BIN)/fivelink
 	$(BIN)/python benchmarks/bench_solve.py
+
+# OpenSim 4.6 in its own venv (its wheel cannot share a process with casadi's).
+OSIM := .venv-opensim
+$(OSIM)/bin/python:
+	$(PY) -m venv $(OSIM)
+	$(OSIM)/bin/pip install --quiet opensim numpy
+
+bench-opensim: $(BIN)/fivelink $(OSIM)/bin/python
+	OSIM_PYTHON=$(OSIM)/bin/python $(BIN)/python benchmarks/bench_opensim.py
 
 # Regenerate tests/reference/golden.json: only after a change whose effect on the numbers is
 # understood and written in the commit message.

@@ -1,7 +1,10 @@
-"""Benchmark: microseconds per solve for each backend and end to end, one posture, model
-already built. Ratios are against cvxpy + OSQP measured in the same run.
+"""Benchmark: microseconds per posture for the fast kernel (one call, batched on 1 and all
+threads) and for the general backends end to end, one table from one run; ratios are against
+the cvxpy + OSQP path measured in the same run.
 
-    .venv/bin/python benchmarks/bench_solve.py [POSTURE] [--repeat N]
+    .venv/bin/python benchmarks/bench_solve.py [POSTURE] [--n N]
+
+End to end = moment arms + load moments + solve + checks + CMC/MP/IP reactions.
 """
 
 from __future__ import annotations
@@ -14,20 +17,30 @@ import time
 import numpy as np
 
 import fivelink as fl
-from fivelink.problem import build_problem
-from fivelink.reactions import joint_reactions
-from fivelink.solvers import SOLVERS, get_backend, solve
+from fivelink.kernel.engine import default_threads
 
 
-def per_call(fn, repeat: int) -> float:
-    fn()  # warm up (imports, compilation, caches)
-    times = []
-    for _ in range(3):
+def best_of(fn, repeat: int, rounds: int = 3) -> float:
+    """Best of ``rounds`` mean wall times [us] of ``repeat`` calls."""
+    fn()  # warm up (imports, compile cache, parametrized problems)
+    out = []
+    for _ in range(rounds):
         t0 = time.perf_counter()
         for _ in range(repeat):
             fn()
-        times.append((time.perf_counter() - t0) / repeat)
-    return min(times) * 1e6  # best of three [us]
+        out.append((time.perf_counter() - t0) / repeat)
+    return min(out) * 1e6
+
+
+def median_of(fn, calls: int) -> float:
+    """Median wall time [us] of ``calls`` single calls."""
+    fn()
+    times = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)) * 1e6
 
 
 def cpu_name() -> str:
@@ -43,50 +56,54 @@ def cpu_name() -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("posture", nargs="?", default="key-pinch")
-    ap.add_argument("--repeat", type=int, default=50)
+    ap.add_argument("--n", type=int, default=100_000, help="postures of the batch")
     args = ap.parse_args()
 
-    thumb = fl.build_thumb_model(fl.load_skeleton())
-    pm = fl.compile_paths(thumb, fl.load_tendons())
+    pm = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
     posture = fl.load_posture(args.posture)
-    problem = build_problem(pm, posture)
-    qp = problem.scaled()
+    skel = pm.thumb.skeleton
+    qs = np.random.default_rng(0).uniform(skel.lower, skel.upper, size=(args.n, 5))
+    solver = fl.posture_solver(pm, posture=posture)
+    threads = default_threads()
 
-    rows = []
-    for name in SOLVERS:
-        backend = get_backend(name)
-        raw = per_call(lambda backend=backend: backend(qp), args.repeat)
-        checked = per_call(lambda name=name: solve(problem, name), args.repeat)
-        e2e = per_call(
-            lambda name=name: joint_reactions(pm, solve(build_problem(pm, posture), name)),
-            args.repeat,
-        )
-        rows.append((name, raw, checked, e2e))
-    arms = per_call(lambda: fl.lengths_and_moment_arms(pm, posture.q), args.repeat * 20)
-    qs = np.random.default_rng(0).uniform(
-        thumb.skeleton.lower, thumb.skeleton.upper, size=(10000, 5)
+    rows = []  # (label, us per posture)
+    rows.append(
+        ("kernel, one call (median of 1000)", median_of(lambda: solver(posture.q, 10.0), 1000))
     )
-    batch = per_call(lambda: fl.moment_arms_batch(pm, qs), 3) / len(qs)
+    for t in sorted({1, threads}):
+        s = fl.posture_solver(pm, posture=posture, threads=t)
+        us = best_of(lambda s=s: s.batch(qs, 10.0), 1) / args.n
+        rows.append((f"kernel, batch of {args.n}, {t} thread{'s' if t > 1 else ''}", us))
+    rows.append(
+        ("rich path, exact (run_posture)", best_of(lambda: fl.run_posture(pm, posture), 200))
+    )
+    for name, label in (
+        ("osqp", "cvxpy + OSQP"),
+        ("clarabel", "cvxpy + Clarabel"),
+        ("ipopt", "CasADi + IPOPT"),
+    ):
+        rows.append(
+            (
+                f"{label} (run_posture)",
+                best_of(lambda name=name: fl.run_posture(pm, posture, solver=name), 30),
+            )
+        )
+    base = dict(rows)["cvxpy + OSQP (run_posture)"]
+    batch = fl.solve_batch(pm, qs, posture=posture)
+    arms = best_of(lambda: fl.moment_arms_batch(pm, qs[:10000]), 1) / 10000
 
-    base = {k: v for k, v in zip(("raw", "checked", "e2e"), rows[0][1:], strict=True)}
     print(
-        f"fivelink benchmark, posture {args.posture}; {cpu_name()}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}"
+        f"fivelink {fl.__version__} benchmark, posture {args.posture}, 10 N; {cpu_name()}, "
+        f"{os.cpu_count()} cores ({threads} used), Python {platform.python_version()}, "
+        f"kernel {'compiled C' if pm.engine.compiled else 'interpreted (no compiler)'}"
     )
+    print(f"{'path':46s} {'us per posture':>15s} {'postures/s':>12s} {'vs cvxpy+OSQP':>14s}")
+    for label, us in rows:
+        print(f"{label:46s} {us:15.2f} {1e6 / us:12.0f} {base / us:13.0f}x")
     print(
-        f"{'backend':10s} {'backend [us]':>14s} {'ratio':>6s} {'solve+refine+check [us]':>24s} "
-        f"{'ratio':>6s} {'end to end [us]':>16s} {'ratio':>6s}"
+        f"batch verdicts over the random postures: {batch.ok.sum()} solved, "
+        f"{(~batch.ok).sum()} not balanceable; moment arms alone, batched: {arms:.2f} us/posture"
     )
-    for name, raw, checked, e2e in rows:
-        print(
-            f"{name:10s} {raw:14.0f} {raw / base['raw']:6.2f} {checked:24.0f} "
-            f"{checked / base['checked']:6.2f} {e2e:16.0f} {e2e / base['e2e']:6.2f}"
-        )
-    print(
-        f"moment arms, one posture: {arms:.1f} us; batched over 10000 postures (2 threads): "
-        f"{batch:.2f} us per posture"
-    )
-    print("end to end = moment arms + load moments + solve + refine + check + joint reactions")
 
 
 if __name__ == "__main__":

@@ -70,27 +70,48 @@ def _load_verified(lib: Path) -> ctypes.CDLL | None:
 
 
 def _compile(function, lib: Path, cc: str) -> None:
-    """Generate C for ``function`` (a CasADi Function) and build ``lib`` atomically."""
+    """Generate C for ``function`` (a CasADi Function; None: the QP-only library) and build
+    ``lib`` atomically."""
     lib.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-        import casadi as ca
+        sources = [str(KERNEL_C)]
+        if function is None:
+            sources.insert(0, "-DFL_QP_ONLY")
+        else:
+            import casadi as ca
 
-        gen = ca.CodeGenerator(
-            "posture_map.c", {"casadi_real": "double", "casadi_int": "long long int"}
-        )
-        gen.add(function)
-        gen.generate(tmp + os.sep)
-        src = Path(tmp) / "posture_map.c"
+            gen = ca.CodeGenerator(
+                "posture_map.c", {"casadi_real": "double", "casadi_int": "long long int"}
+            )
+            gen.add(function)
+            gen.generate(tmp + os.sep)
+            sources.insert(0, str(Path(tmp) / "posture_map.c"))
         out = Path(tmp) / lib.name
-        cmd = [cc, *CFLAGS, str(src), str(KERNEL_C), "-o", str(out), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
+        for flags in (CFLAGS, tuple(f for f in CFLAGS if f != "-fopenmp")):  # no OpenMP: serial
+            cmd = [cc, *flags, *sources, "-o", str(out), "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode == 0:
+                break
+        else:
             raise FivelinkError(
                 f"compiling the kernel failed ({' '.join(cmd)}): {proc.stderr.strip()[:400]}"
             )
         digest = _sha(out)
         os.replace(out, lib)
         lib.with_suffix(".sha256").write_text(digest + "\n")
+
+
+_QP_LIB: list = []
+
+
+def qp_library() -> ctypes.CDLL | None:
+    """The QP-only library (``fl_qp``) for the exact backend, or None without a compiler."""
+    if not _QP_LIB:
+        lib = load_or_build("qp-only", lambda: None)
+        if lib is not None:
+            lib.fl_qp.restype = ctypes.c_int
+        _QP_LIB.append(lib)
+    return _QP_LIB[0]
 
 
 def load_or_build(structure_key: str, make_function) -> ctypes.CDLL | None:
@@ -110,8 +131,16 @@ def load_or_build(structure_key: str, make_function) -> ctypes.CDLL | None:
     loaded = _load_verified(lib)
     if loaded is not None:
         return loaded
-    _compile(make_function(), lib, cc)
-    loaded = _load_verified(lib)
-    if loaded is None:  # pragma: no cover - a library that cannot be loaded right after building
-        raise FivelinkError(f"the compiled kernel {lib} cannot be loaded")
+    try:
+        _compile(make_function(), lib, cc)
+        loaded = _load_verified(lib)
+        if loaded is None:
+            raise FivelinkError(f"the compiled kernel {lib} cannot be loaded")
+    except (FivelinkError, OSError) as exc:
+        if not _warned:
+            sys.stderr.write(
+                f"fivelink: {exc}; using the interpreted kernel (same numbers, slower)\n"
+            )
+            _warned = True
+        return None
     return loaded

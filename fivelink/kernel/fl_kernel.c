@@ -401,6 +401,7 @@ int fl_qp(int n, int m, const double *R, const double *d, const double *h, const
 }
 
 /* ----------------------------------------------------------------- the posture function */
+#ifndef FL_QP_ONLY /* the QP-only library (the exact backend of fivelink.solvers) stops here */
 
 typedef long long int casadi_int;
 extern int posture_map(const double **arg, double **res, casadi_int *iw, double *w, int mem);
@@ -530,3 +531,4 @@ int fl_solve_batch(int N, int nthreads, const int *lay, const double *q, long q_
     }
     return failed;
 }
+#endif /* FL_QP_ONLY */

@@ -16,8 +16,16 @@ class KernelInfeasible(SolverFailed):
 
 
 def solve_exact(qp: ScaledQP) -> tuple[np.ndarray, str]:
-    """(forces [N], status) of the scaled QP, or raise."""
-    status, x, _lam, iterations, residual = kqp.solve_qp(qp.R, qp.d, qp.h, qp.ub)
+    """(forces [N], status) of the scaled QP, or raise. Runs the compiled ``fl_qp`` when a C
+    compiler is available (the QP-only library, cached like the kernel), else NumPy."""
+    from ..kernel.build import qp_library
+    from ..kernel.engine import solve_qp_c
+
+    lib = qp_library()
+    if lib is not None:
+        status, x, _lam, iterations, residual = solve_qp_c(lib, qp.R, qp.d, qp.h, qp.ub)
+    else:
+        status, x, _lam, iterations, residual = kqp.solve_qp(qp.R, qp.d, qp.h, qp.ub)
     if status == kqp.SOLVED:
         return x, f"solved ({iterations} Newton iterations, residual {residual:.1e} N·mm)"
     if status == kqp.INFEASIBLE:

@@ -1,0 +1,140 @@
+"""``make bench-opensim``: OpenSim 4.6 StaticOptimization against fivelink on the same 1,001
+postures, measured in one invocation on this machine.
+
+fivelink writes an equivalent model (its five hinge axes as PinJoints with the same points
+and directions, its nine muscles as PathActuators through their control points, optimal
+force = PCSA x 100 N/cm^2 so that SO's sum of squared activations is fivelink's sum of
+squared stress, the same load on the distal phalanx) and a smooth 1,001-frame trajectory
+through the joint ranges. The OpenSim side (``osim_so.py``) runs in its own venv and process
+(the opensim wheel cannot share one with casadi). The muscle paths are straight lines
+through the control points (OpenSim has no B, E, F blocks), so forces agree only roughly;
+this measures time per frame, and prints the force difference for what it is.
+
+    OSIM_PYTHON=.venv-opensim/bin/python .venv/bin/python benchmarks/bench_opensim.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import fivelink as fl
+from fivelink.kernel.engine import default_threads
+
+HERE = Path(__file__).resolve().parent
+N_FRAMES = 1001
+LOAD_N = 10.0
+
+
+def trajectory(skel, n: int = N_FRAMES) -> np.ndarray:
+    """A smooth path through the middle 60 % of every joint range [rad] (SO differentiates
+    the coordinates: random jumps would be accelerations)."""
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    mid, half = (skel.lower + skel.upper) / 2, (skel.upper - skel.lower) / 2
+    freq = np.array([1.0, 1.5, 2.0, 1.25, 1.75])
+    return mid + 0.6 * half * np.sin(2 * np.pi * freq * t + np.arange(5))
+
+
+def spec(pm, posture, qs) -> dict:
+    skel = pm.thumb.skeleton
+    muscles = []
+    for t in pm.tendons:
+        order = []
+        for b in t.blocks:
+            order += [p for p in b.points if not order or p != order[-1]]
+        muscles.append(
+            {
+                "name": t.name,
+                "optimal_force_N": t.pcsa["jacobson-lieber"] * 1e4 * 100.0,
+                "points": [(t.point(p).body, t.point(p).position.tolist()) for p in order],
+            }
+        )
+    return {
+        "joints": [
+            {
+                "name": j.name,
+                "parent": j.parent,
+                "child": j.child,
+                "point_m": j.point.tolist(),
+                "direction": j.direction.tolist(),
+                "range_rad": list(j.range),
+            }
+            for j in skel.joints
+        ],
+        "muscles": muscles,
+        "load": {
+            "body": posture.load.body,
+            "point_m": posture.load.point.tolist(),
+            "direction": posture.load.direction.tolist(),
+            "magnitude_N": LOAD_N,
+        },
+        "q_rad": qs.tolist(),
+        "dt_s": 1e-3,
+    }
+
+
+def main() -> None:
+    osim_python = os.environ.get("OSIM_PYTHON", str(HERE.parent / ".venv-opensim/bin/python"))
+    if not Path(osim_python).exists():
+        sys.exit(f"no OpenSim venv at {osim_python}: run `make bench-opensim`")
+    pm = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
+    posture = fl.load_posture("key-pinch")
+    qs = trajectory(pm.thumb.skeleton)
+    solver = fl.posture_solver(pm, posture=posture)
+    solver.batch(qs, LOAD_N)  # warm
+    t0 = time.perf_counter()
+    batch = solver.batch(qs, LOAD_N)
+    t_batch = (time.perf_counter() - t0) / N_FRAMES
+    t0 = time.perf_counter()
+    for q in qs:
+        solver(q, LOAD_N)
+    t_single = (time.perf_counter() - t0) / N_FRAMES
+    t0 = time.perf_counter()
+    for q in qs[:200]:
+        fl.solve_posture(pm, posture, q=q, load_n=LOAD_N)  # an unbalanced frame: ok = False
+    t_rich = (time.perf_counter() - t0) / 200
+    with tempfile.TemporaryDirectory() as tmp:
+        spec_file = Path(tmp) / "spec.json"
+        spec_file.write_text(json.dumps(spec(pm, posture, qs)))
+        proc = subprocess.run(
+            [osim_python, str(HERE / "osim_so.py"), str(spec_file), str(Path(tmp) / "work")],
+            capture_output=True,
+            text=True,
+        )
+    if proc.returncode != 0:
+        sys.exit(f"OpenSim run failed:\n{proc.stderr[-2000:]}")
+    osim = json.loads(proc.stdout.strip().splitlines()[-1])
+    so = osim["per_frame_us"] * 1e-6
+    print(
+        f"OpenSim {osim['opensim']} StaticOptimization vs fivelink {fl.__version__}, {N_FRAMES} "
+        f"postures, {LOAD_N:g} N key-pinch load, {default_threads()} threads, same run"
+    )
+    print(f"{'path':44s} {'us per frame':>13s} {'OpenSim / this':>15s}")
+    for label, t in (
+        ("OpenSim AnalyzeTool + StaticOptimization", so),
+        ("fivelink kernel, batch", t_batch),
+        ("fivelink kernel, one call per frame", t_single),
+        ("fivelink rich path (solve_posture, 200 frames)", t_rich),
+    ):
+        print(f"{label:44s} {t * 1e6:13.1f} {so / t:14.0f}x")
+    ok = batch.ok
+    diffs = [
+        np.nanmax(np.abs(np.array(osim["forces_N"][m])[ok] - batch.forces_N[ok, i]))
+        for i, m in enumerate(pm.names)
+        if m in osim["forces_N"]
+    ]
+    print(
+        f"fivelink solved {ok.sum()}/{N_FRAMES} frames; largest force difference to OpenSim's "
+        f"straight-line equivalent {max(diffs):.1f} N (paths differ where fivelink uses B/E/F blocks)"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,161 @@
+"""OpenSim side of ``make bench-opensim`` (runs in the OpenSim venv: the opensim wheel cannot
+share a process with casadi). Builds the equivalent 5-hinge, 9-muscle thumb from the JSON
+that bench_opensim.py writes, runs StaticOptimization over its postures, and prints JSON:
+the wall time of AnalyzeTool.run() per frame and the muscle forces of each frame.
+
+    python osim_so.py SPEC.json WORKDIR
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import opensim as osim
+
+
+def euler_xyz(z):
+    """Body-fixed X-Y-Z angles of a frame whose z axis is the unit vector z."""
+    zx, zy, zz = z
+    ref = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
+    # x = normalised (ref - (ref.z) z), y = z cross x
+    dot = ref[0] * zx + ref[1] * zy + ref[2] * zz
+    x = [ref[i] - dot * z[i] for i in range(3)]
+    nx = math.sqrt(sum(v * v for v in x))
+    x = [v / nx for v in x]
+    y = [zy * x[2] - zz * x[1], zz * x[0] - zx * x[2], zx * x[1] - zy * x[0]]
+    r = [[x[0], y[0], zx], [x[1], y[1], zy], [x[2], y[2], zz]]  # columns x, y, z
+    b = math.asin(max(-1.0, min(1.0, r[0][2])))
+    a = math.atan2(-r[1][2], r[2][2])
+    c = math.atan2(-r[0][1], r[0][0])
+    return osim.Vec3(a, b, c)
+
+
+def build(spec: dict) -> osim.Model:
+    model = osim.Model()
+    model.setName("fivelink_thumb_equivalent")
+    model.setGravity(osim.Vec3(0, 0, 0))
+    bodies = {"trapezium": model.getGround()}
+    for j in spec["joints"]:
+        body = osim.Body(j["child"], 1e-4, osim.Vec3(0), osim.Inertia(1e-9, 1e-9, 1e-9))
+        model.addBody(body)
+        p, e = osim.Vec3(*j["point_m"]), euler_xyz(j["direction"])
+        joint = osim.PinJoint(f"{j['name']}_joint", bodies[j["parent"]], p, e, body, p, e)
+        c = joint.updCoordinate()
+        c.setName(j["name"])
+        c.setRangeMin(j["range_rad"][0])
+        c.setRangeMax(j["range_rad"][1])
+        model.addJoint(joint)
+        bodies[j["child"]] = body
+    for m in spec["muscles"]:
+        act = osim.PathActuator()
+        act.setName(m["name"])
+        act.setOptimalForce(m["optimal_force_N"])
+        act.setMinControl(0.0)
+        act.setMaxControl(1e4)
+        for k, (body, point) in enumerate(m["points"]):
+            act.addNewPathPoint(f"{m['name']}_p{k}", bodies[body], osim.Vec3(*point))
+        model.addForce(act)
+    model.finalizeConnections()
+    return model
+
+
+def write_storage(
+    path: Path, name: str, columns: list[str], rows: list[list[float]], degrees: bool
+):
+    with open(path, "w") as fh:
+        fh.write(f"{name}\nversion=1\nnRows={len(rows)}\nnColumns={len(columns)}\n")
+        fh.write(f"inDegrees={'yes' if degrees else 'no'}\nendheader\n")
+        fh.write("\t".join(columns) + "\n")
+        for r in rows:
+            fh.write("\t".join(f"{v:.12g}" for v in r) + "\n")
+
+
+def main() -> None:
+    spec = json.loads(Path(sys.argv[1]).read_text())
+    work = Path(sys.argv[2])
+    work.mkdir(parents=True, exist_ok=True)
+    model = build(spec)
+    model_file = work / "thumb.osim"
+    model.printToXML(str(model_file))
+    names = [j["name"] for j in spec["joints"]]
+    qs, dt = spec["q_rad"], spec["dt_s"]
+    times = [k * dt for k in range(len(qs))]
+    write_storage(
+        work / "coords.mot",
+        "coordinates",
+        ["time", *names],
+        [[t, *q] for t, q in zip(times, qs)],
+        degrees=False,
+    )
+    load = spec["load"]
+    f = [load["magnitude_N"] * v for v in load["direction"]]
+    write_storage(
+        work / "load.mot",
+        "load",
+        ["time", "load_vx", "load_vy", "load_vz", "load_px", "load_py", "load_pz"],
+        [[t, *f, *load["point_m"]] for t in times],
+        degrees=False,
+    )
+    ext = osim.ExternalLoads()
+    ef = osim.ExternalForce()
+    ef.setName("load")
+    ef.set_applied_to_body(load["body"])
+    ef.set_force_expressed_in_body(load["body"])
+    ef.set_point_expressed_in_body(load["body"])
+    ef.set_force_identifier("load_v")
+    ef.set_point_identifier("load_p")
+    ef.set_data_source_name(str(work / "load.mot"))
+    ext.cloneAndAppend(ef)
+    ext.setDataFileName(str(work / "load.mot"))
+    ext.printToXML(str(work / "external_loads.xml"))
+
+    tool = osim.AnalyzeTool()
+    tool.setName("so")
+    tool.setModelFilename(str(model_file))
+    tool.setCoordinatesFileName(str(work / "coords.mot"))
+    tool.setExternalLoadsFileName(str(work / "external_loads.xml"))
+    tool.setLowpassCutoffFrequency(-1)
+    tool.setInitialTime(times[0])
+    tool.setFinalTime(times[-1])
+    tool.setResultsDir(str(work / "results"))
+    so = osim.StaticOptimization()
+    so.setStartTime(times[0])
+    so.setEndTime(times[-1])
+    so.setUseModelForceSet(True)
+    so.setActivationExponent(2)
+    so.setConvergenceCriterion(1e-10)
+    so.setMaxIterations(500)
+    tool.getAnalysisSet().cloneAndAppend(so)
+    setup_file = work / "setup.xml"
+    tool.printToXML(str(setup_file))
+    tool = osim.AnalyzeTool(str(setup_file))
+    t0 = time.perf_counter()
+    tool.run()
+    elapsed = time.perf_counter() - t0
+    force_file = next((work / "results").glob("*StaticOptimization_force.sto"))
+    table = osim.TimeSeriesTable(str(force_file))
+    labels = list(table.getColumnLabels())
+    forces = {
+        m["name"]: [table.getDependentColumn(m["name"])[i] for i in range(table.getNumRows())]
+        for m in spec["muscles"]
+        if m["name"] in labels
+    }
+    print(
+        json.dumps(
+            {
+                "frames": table.getNumRows(),
+                "run_s": elapsed,
+                "per_frame_us": elapsed / max(table.getNumRows(), 1) * 1e6,
+                "opensim": osim.GetVersion(),
+                "forces_N": forces,
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
