@@ -88,7 +88,7 @@ def main() -> None:
         work / "coords.mot",
         "coordinates",
         ["time", *names],
-        [[t, *q] for t, q in zip(times, qs)],
+        [[t, *q] for t, q in zip(times, qs, strict=True)],
         degrees=False,
     )
     load = spec["load"]
