@@ -153,17 +153,20 @@ class PostureSolver:
             compiled=eng.compiled,
         )
 
+    def _via_batch(self, q: np.ndarray, load_n: float) -> SingleResult:
+        r = self.batch(np.asarray(q, dtype=float)[None], load_n)
+        return SingleResult(
+            int(r.status[0]),
+            r.forces_N[0],
+            r.reaction_forces_N[0],
+            r.reaction_moments_Nmm[0],
+            float(r.residual_Nmm[0]),
+        )
+
     def __call__(self, q: np.ndarray, load_n: float = 10.0) -> SingleResult:
         """One posture q (5,) [rad] at load_n [N]."""
         if self.p.ndim == 2 or self.h.ndim == 2 or not self.paths.engine.compiled:
-            r = self.batch(np.asarray(q, dtype=float)[None], load_n)
-            return SingleResult(
-                int(r.status[0]),
-                r.forces_N[0],
-                r.reaction_forces_N[0],
-                r.reaction_moments_Nmm[0],
-                float(r.residual_Nmm[0]),
-            )
+            return self._via_batch(q, load_n)
         if self._single is None:
             self._single = self.paths.engine.single_call(
                 self.paths.thumb.skeleton, self.check_range, self.p, self.h, self.ub
@@ -174,14 +177,7 @@ class PostureSolver:
         call()
         st = int(buf["status"][0])
         if st in (kqp.NOT_CONVERGED, kqp.CHECK_FAILED):
-            r = self.batch(np.asarray(q, dtype=float)[None], load_n)
-            return SingleResult(
-                int(r.status[0]),
-                r.forces_N[0],
-                r.reaction_forces_N[0],
-                r.reaction_moments_Nmm[0],
-                float(r.residual_Nmm[0]),
-            )
+            return self._via_batch(q, load_n)
         return SingleResult(
             st,
             buf["forces"][0].copy(),

@@ -115,8 +115,7 @@ def test_kernel_equals_cvxpy_osqp_on_random_postures_and_loads(
         # in 10^5 N (two exact solvers' round-off differs by ~1e-12 relative there)
         tol = 1e-9 * max(1.0, float(full.max()) / 100.0)
         np.testing.assert_allclose(res.forces_N[k], full, atol=tol, rtol=0)
-        if k % 5 == 0:
-            _kkt_from_r_and_tau(problem, res.forces_N[k][kept])
+        _kkt_from_r_and_tau(problem, res.forces_N[k][kept])
         solved += 1
     assert solved > N_AGREE // 5 and infeasible > 0  # both verdicts were exercised
     assert failed < N_AGREE // 100  # the general backends fail rarely (the known defect)
