@@ -218,3 +218,15 @@ def test_solvers_agree_on_200_feasible_random_cases(paths):
         for s in SOLVERS[1:]:
             np.testing.assert_allclose(solve(problem, s).forces, ref, atol=1e-6, rtol=0)
         solved += 1
+
+
+def test_every_muscle_removed_is_an_infeasible_load_not_an_abort(paths, task_postures):
+    names = tuple(paths.names)
+    problem = build_problem(paths, task_postures["key-pinch"], without=names)
+    for solver in ("exact", "osqp"):
+        with pytest.raises(InfeasibleLoad, match="unbalanced hinge"):
+            solve(problem, solver)
+    res = fl.solve_batch(
+        paths, task_postures["key-pinch"].q[None], posture=task_postures["key-pinch"], without=names
+    )
+    assert not res.ok[0] and "no admissible" in res.reason(0)

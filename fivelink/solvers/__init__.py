@@ -28,6 +28,8 @@ FEASIBILITY_TOL_NMM = 1e-7
 def closest_balance(qp: ScaledQP) -> tuple[np.ndarray, np.ndarray]:
     """Bounded non-negative least squares: the forces [N] that come closest to balancing the
     load, and the residual R x - d [N·mm] they leave."""
+    if qp.R.shape[1] == 0:  # no muscle left: nothing can balance anything (scipy aborts on 5x0)
+        return np.zeros(0), -qp.d
     from scipy.optimize import lsq_linear, nnls
 
     if np.all(~np.isfinite(qp.ub)):
