@@ -188,7 +188,8 @@ def test_a_tendon_file_with_a_non_identifier_name_is_one_error_line(tmp_path):
     d = tmp_path / "tendons"
     shutil.copytree(data_dir("tendons"), d)
     text = (d / "FPL.toml").read_text().replace('name = "FPL"', 'name = "FPL-2"', 1)
-    (d / "FPL.toml").write_text(text)
-    with pytest.raises(DataFileError, match="FPL.toml: tendon 'FPL-2': the name must be"):
+    (d / "FPL.toml").unlink()
+    (d / "FPL-2.toml").write_text(text)
+    with pytest.raises(DataFileError, match="FPL-2.toml: tendon 'FPL-2': the name must be"):
         fl.load_tendons(d)
     assert main(["moment-arms", "key-pinch", "--tendons", str(d)]) == 1

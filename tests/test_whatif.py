@@ -67,7 +67,7 @@ def test_transfer_reproducing_a_muscles_own_path_reproduces_the_intact_solution(
 ):
     apb = next(t for t in tendons if t.name == "APB")
     origin, via = apb.point("origin"), apb.point("via")
-    (tmp_path / "copy.toml").write_text(f"""
+    (tmp_path / "apb-copy.toml").write_text(f"""
 name = "apb-copy"
 source = "test"
 [donor]
@@ -90,7 +90,7 @@ source = "APB via"
 recipient = "APB"
 join_at = "insertion"
 """)
-    tr = load_transfer(tmp_path / "copy.toml", tendons)
+    tr = load_transfer(tmp_path / "apb-copy.toml", tendons)
     pm2 = fl.compile_paths(paths.thumb, apply_transfers(tendons, [tr]))
     for posture in task_postures.values():
         intact = solve(build_problem(paths, posture))

@@ -7,10 +7,12 @@ by the commands that need them.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
 from ..exceptions import FivelinkError
+from ..version import __version__
 from . import data, plot, solve, view
 from .args import Parser, parse_angles, parse_load, parse_without
 
@@ -23,7 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="fivelink",
         description="Static musculoskeletal optimization of the thumb (virtual five-link model).",
+        allow_abbrev=False,
     )
+    parser.add_argument("--version", action="version", version=f"fivelink {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in COMMANDS:
         group.register(sub)
@@ -35,10 +39,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()
+        return code
     except FivelinkError as exc:
         sys.stderr.write(f"fivelink: error: {exc}\n")
         return 1
+    except KeyboardInterrupt:
+        sys.stderr.write("fivelink: interrupted\n")
+        return 130
+    except BrokenPipeError:
+        # the reader went away (e.g. `| head -1`): nothing more to say, and nothing went wrong
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 def entry() -> None:

@@ -21,10 +21,36 @@ PAPER_ORDER = ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp")
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors as one line and exit code 1."""
+    """argparse that reports usage errors as one line and exit code 1, shows defaults in
+    ``--help`` and does not accept abbreviated options (``--posture`` is not ``--postures``)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(message)
+
+
+#: Output formats of figures (matplotlib) and of the 3D view.
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def check_output_path(path: str, suffixes: Sequence[str], what: str) -> None:
+    """Before any work: the file's directory exists, it is not a directory itself, and its
+    suffix is one of ``suffixes``."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        raise InvalidValue(f"{what} '{path}' is a directory; give a file name")
+    if not p.parent.is_dir():
+        raise InvalidValue(f"{what} '{path}': directory '{p.parent}' does not exist")
+    if p.suffix.lower() not in suffixes:
+        raise InvalidValue(
+            f"{what} '{path}': unsupported extension '{p.suffix}' (valid: {', '.join(suffixes)})"
+        )
 
 
 def parse_angles(text: str | None) -> dict[str, float]:

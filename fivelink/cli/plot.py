@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from .. import io
 from .args import (
+    FIGURE_SUFFIXES,
     Parser,
     add_data_options,
     add_solve_options,
+    check_output_path,
     compiled_paths,
     parse_load,
     parse_without,
@@ -19,6 +21,7 @@ from .args import (
 def cmd_plot(args) -> int:
     from ..report import plots
 
+    check_output_path(args.output, FIGURE_SUFFIXES, "-o")
     skeleton = skeleton_of(args)
     if args.what == "moment-arms":
         pm = compiled_paths(skeleton, io.load_tendons(args.tendons))

@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
-from .args import add_data_options, add_posture_options, add_solve_options, one_posture
+import math
+
+from ..exceptions import InvalidValue
+from .args import (
+    add_data_options,
+    add_posture_options,
+    add_solve_options,
+    check_output_path,
+    one_posture,
+)
 
 
 def cmd_view(args) -> int:
     from ..view import meshcat_ as viz
     from ..view.scene import build_scene
 
+    if args.html:
+        check_output_path(args.html, (".html", ".htm"), "--html")
+    if args.png:
+        check_output_path(args.png, (".png",), "--png")
+    if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds >= 0):
+        raise InvalidValue(f"--seconds must be a finite, non-negative number, got {args.seconds}")
     study, posture, _load = one_posture(args, "view")
     scene = build_scene(study.of(-1)[posture.name].raise_for_status())
 

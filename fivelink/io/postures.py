@@ -47,7 +47,7 @@ def load_posture(
             source=lt.str("source"),
         )
     return Posture(
-        name=root.str("name"),
+        name=root.name_of_file(),
         angles=angles,
         load=load,
         description=root.str("description", default=""),

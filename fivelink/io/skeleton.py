@@ -20,13 +20,15 @@ from ..spec import (
     Surface,
 )
 from ..units import DEG, MM
-from .toml import Table, read_toml, resolve
+from .toml import Table, available, read_toml, resolve
 
 
 def load_skeleton(
     name_or_path: str | Path = DEFAULT_MODEL,
     directory: str | Path | None = None,
     mp_axis_order: str | None = None,
+    *,
+    _chain: tuple[str, ...] = (),
 ) -> Skeleton:
     """Load a skeleton file (``models/<name>.toml``).
 
@@ -39,7 +41,7 @@ def load_skeleton(
     path = resolve("models", name_or_path, directory)
     root = Table(path, read_toml(path))
     if root.has("base"):
-        return _load_variant(root, path, directory, mp_axis_order)
+        return _load_variant(root, path, directory, mp_axis_order, _chain)
     order = mp_axis_order or root.str("mp_axis_order", MP_AXIS_ORDERS)
     if order not in MP_AXIS_ORDERS:
         raise UnknownName("MP axis order", order, MP_AXIS_ORDERS)
@@ -120,7 +122,7 @@ def load_skeleton(
     return Skeleton(
         bone_radii=radii,
         surfaces=surfaces,
-        name=root.str("name"),
+        name=root.name_of_file(),
         joints=tuple(joints),
         landmarks=landmarks,
         mp_axis_order=order,
@@ -134,17 +136,20 @@ def load_skeleton(
 CENTRE_MARGIN = 30.0 * MM
 
 
-def _load_variant(root: Table, path: Path, directory, mp_axis_order) -> Skeleton:
+def _load_variant(root: Table, path: Path, directory, mp_axis_order, _chain=()) -> Skeleton:
     """A model file that changes a base model: ``base = "<model>"`` plus a ``[cmc]`` table
     (``type = "spherical"``, ``centre_mm``, ``source``)."""
     import dataclasses
 
     base_name = root.str("base")
-    if Path(base_name).stem == path.stem:
-        raise root.fail("base", "a model cannot be its own base")
-    base = load_skeleton(
-        base_name, directory if directory is not None else path.parent, mp_axis_order
-    )
+    chain = (*_chain, path.stem)
+    if Path(base_name).stem in chain:
+        raise root.fail("base", f"the bases form a cycle: {' -> '.join((*chain, base_name))}")
+    # the base is looked up beside the variant, then among the shipped models
+    here = directory if directory is not None else path.parent
+    if base_name not in available("models", here) and base_name in available("models"):
+        here = None
+    base = load_skeleton(base_name, here, mp_axis_order, _chain=chain)
     cmc = root.table("cmc")
     kind = cmc.str("type", CMC_TYPES)
     centre = cmc.vector("centre_mm") * MM if kind == "spherical" else None
@@ -170,7 +175,7 @@ def _load_variant(root: Table, path: Path, directory, mp_axis_order) -> Skeleton
     return dataclasses.replace(
         base,
         surfaces=surfaces,
-        name=root.str("name"),
+        name=root.name_of_file(),
         description=root.str("description", default=base.description),
         path=str(path),
         cmc_type=kind,

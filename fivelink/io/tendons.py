@@ -25,7 +25,7 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
     """Load one muscle-tendon unit (``tendons/<NAME>.toml``)."""
     path = resolve("tendons", name_or_path, directory)
     root = Table(path, read_toml(path))
-    name = root.str("name")
+    name = root.name_of_file()
     points = []
     seen: set[str] = set()
     for pt in root.tables("points"):

@@ -25,6 +25,12 @@ def read_toml(path: Path) -> dict[str, Any]:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise DataFileError(path, "file not found") from None
+    except IsADirectoryError:
+        raise DataFileError(path, "is a directory, expected a .toml file") from None
+    except PermissionError:
+        raise DataFileError(path, "cannot be read (permission denied)") from None
+    except UnicodeDecodeError as exc:
+        raise DataFileError(path, f"is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise DataFileError(path, f"malformed TOML: {exc}") from None
 
@@ -40,6 +46,17 @@ class Table:
 
     def fail(self, key: builtins.str, msg: builtins.str) -> DataFileError:
         return DataFileError(self.path, f"key '{self._key(key)}': {msg}")
+
+    def name_of_file(self) -> builtins.str:
+        """The ``name`` key, which must equal the file's stem: names stay unique per directory,
+        and a copied file that keeps its name is caught."""
+        name = self.str("name")
+        stem = Path(self.path).stem
+        if name != stem:
+            raise self.fail(
+                "name", f"'{name}' differs from the file name '{stem}'; rename one so they match"
+            )
+        return name
 
     def has(self, key: builtins.str) -> bool:
         return key in self.data

@@ -53,7 +53,7 @@ def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
         )
     recipient_tail(rec, join_at, path)  # validates that the join point can start a tail
     return Transfer(
-        name=root.str("name"),
+        name=root.name_of_file(),
         description=root.str("description", default=""),
         donor=donor,
         donor_is_existing=existing,
