@@ -65,7 +65,14 @@ class InfeasibleLoad(FivelinkError):
     """
 
     def __init__(
-        self, posture: str, load_n: float, unbalanced, residual_nmm, removed=(), dof_names=None
+        self,
+        posture: str,
+        load_n: float,
+        unbalanced,
+        residual_nmm,
+        removed=(),
+        dof_names=None,
+        sigma_max: float | None = None,
     ) -> None:
         from .spec import JOINT_NAMES
 
@@ -78,8 +85,9 @@ class InfeasibleLoad(FivelinkError):
         )
         total = float(sum(r * r for r in residual_nmm) ** 0.5)
         without = f" without {', '.join(removed)}" if removed else ""
+        capped = f" capped at {sigma_max:g} N/cm^2 (--sigma-max)" if sigma_max else ""
         super().__init__(
-            f"no non-negative muscle forces{without} balance the {load_n:g} N load in '{posture}': "
+            f"no non-negative muscle forces{without}{capped} balance the {load_n:g} N load in '{posture}': "
             f"unbalanced hinge(s) {parts}; the smallest residual any non-negative forces reach "
             f"is |R f + tau| = {total:.4g} N·mm (non-negative least squares)"
         )

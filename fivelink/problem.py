@@ -121,14 +121,24 @@ class StressProblem:
             json.dump(self.to_dict(), fh, indent=2)
 
 
+#: Largest load accepted [N]: adult key-pinch strength is of the order of 60-120 N
+#: (Mathiowetz et al. 1985, Arch Phys Med Rehabil 66:69); 100 times that is no thumb load.
+MAX_LOAD_N = 10_000.0
+
+
 def check_load(load_n: float) -> float:
-    """A load magnitude [N] must be finite and non-negative."""
+    """A load magnitude [N] must be finite, non-negative and at most ``MAX_LOAD_N``."""
     try:
         value = float(load_n)
     except (TypeError, ValueError):
         raise InvalidValue(f"load must be a number of newtons, got {load_n!r}") from None
     if not np.isfinite(value) or value < 0:
         raise InvalidValue(f"load must be a finite, non-negative number of newtons, got {load_n}")
+    if value > MAX_LOAD_N:
+        raise InvalidValue(
+            f"load {value:g} N exceeds {MAX_LOAD_N:g} N, 100 times adult pinch strength "
+            "(60-120 N, Mathiowetz 1985): not a thumb load"
+        )
     return value
 
 

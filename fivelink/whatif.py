@@ -57,6 +57,10 @@ def apply_transfers(tendons: Sequence[Tendon], transfers: Sequence[Transfer]) ->
 
 # --------------------------------------------------------------------------- moved axes
 
+#: Largest axis displacement [mm] and tilt [deg] accepted by ``perturb_axis``.
+MAX_AXIS_SHIFT_MM = 20.0
+MAX_AXIS_TILT_DEG = 45.0
+
 DIRECTIONS = {
     "volar": (1, 0, 0),
     "dorsal": (-1, 0, 0),
@@ -124,10 +128,25 @@ def perturb_axis(
         raise UnknownName("direction", toward, DIRECTIONS)
     if tilt_about not in ("x", "y", "z"):
         raise UnknownName("tilt axis", tilt_about, ("x", "y", "z"))
+    if skeleton.cmc_type == "spherical" and joint in ("cmc_fe", "cmc_aa"):
+        raise InvalidValue(
+            f"--axis {joint}: model '{skeleton.name}' has a ball-joint CMC, no {joint} hinge axis "
+            "to move (move the ball centre in its model file instead)"
+        )
     j = skeleton.joint(joint)
     shift = (
         offset_mm * np.array(DIRECTIONS[toward], dtype=float) + np.array([dx_mm, dy_mm, dz_mm])
     ) * MM
+    if np.linalg.norm(shift) > MAX_AXIS_SHIFT_MM * MM:
+        raise InvalidValue(
+            f"--axis {joint}: a shift of {np.linalg.norm(shift) / MM:.3g} mm moves the axis out of "
+            f"the joint (limit {MAX_AXIS_SHIFT_MM:g} mm; thumb joint surfaces are 10-20 mm across)"
+        )
+    if abs(tilt_deg) > MAX_AXIS_TILT_DEG:
+        raise InvalidValue(
+            f"--axis {joint}: a tilt of {tilt_deg:g} deg exceeds {MAX_AXIS_TILT_DEG:g} deg (beyond "
+            "that the hinge is another joint motion, not a perturbed axis)"
+        )
     rot = axis_rotation(np.eye(3)["xyz".index(tilt_about)], tilt_deg * DEG)
     moved = dataclasses.replace(j, point=j.point + shift, direction=rot @ j.direction)
     joints = tuple(moved if x.name == joint else x for x in skeleton.joints)

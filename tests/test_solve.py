@@ -113,9 +113,9 @@ def test_solvers_agree_on_random_postures_and_loads(paths, q, direction, point):
         with pytest.raises(InfeasibleLoad):
             solve(problem, "osqp")
         return
-    ref = solve(problem, "osqp").forces
+    ref = solve(problem, "exact").forces
     assert np.all(ref <= 200.0 * problem.pcsa / CM2 * (1 + 1e-9))
-    for s in SOLVERS[1:]:
+    for s in SOLVERS:
         np.testing.assert_allclose(solve(problem, s).forces, ref, atol=1e-6, rtol=0)
 
 
@@ -230,3 +230,37 @@ def test_every_muscle_removed_is_an_infeasible_load_not_an_abort(paths, task_pos
         paths, task_postures["key-pinch"].q[None], posture=task_postures["key-pinch"], without=names
     )
     assert not res.ok[0] and "no admissible" in res.reason(0)
+
+
+def test_general_backends_solve_high_loads_and_say_when_they_fail(paths, skeleton):
+    """Problems are scaled before a general backend sees them, so 1000 N loads solve (before:
+    Clarabel failed 49 of 216 feasible random 1000 N problems here); a failure on a load that
+    NNLS balances says so and names the other solvers."""
+    from fivelink.exceptions import SolverFailed
+
+    rng = np.random.default_rng(7)
+    tried = failed = 0
+    for _ in range(150):
+        q = rng.uniform(skeleton.lower, skeleton.upper)
+        d = rng.normal(size=3)
+        posture = fl.spec.Posture(
+            name="random",
+            angles=dict(zip(fl.JOINT_NAMES, q, strict=True)),
+            angles_source="test",
+            load=Load("distal_phalanx", skeleton.landmarks["pulp"].position, d / np.linalg.norm(d)),
+        )
+        problem = build_problem(paths, posture, load_n=1000.0)
+        _, resid = closest_balance(problem.scaled())
+        if np.abs(resid).max() > 1e-7 * max(1.0, np.abs(problem.scaled().d).max() / 1e3):
+            continue
+        tried += 1
+        ref = solve(problem, "exact").forces
+        for s in ("clarabel", "ipopt"):
+            try:
+                np.testing.assert_allclose(
+                    solve(problem, s).forces, ref, atol=1e-6 * max(1, ref.max())
+                )
+            except SolverFailed as exc:
+                failed += 1
+                assert "the load can be balanced" in str(exc) and "try --solver exact" in str(exc)
+    assert tried > 80 and failed <= 2

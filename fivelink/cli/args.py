@@ -76,6 +76,8 @@ def parse_angles(text: str | None) -> dict[str, float]:
             raise InvalidValue(f"--angles: {name}='{value}' is not a number") from None
         if not math.isfinite(deg):
             raise InvalidValue(f"--angles: {name}={value} is not a finite number")
+        if name in out:
+            raise InvalidValue(f"--angles: {name} is given twice")
         out[name] = deg
     return out
 
@@ -142,14 +144,14 @@ def posture_q(args, skeleton):
 
 
 def parse_load(text: str) -> float:
-    """--load [N]: a finite, non-negative number."""
+    """--load [N]: a finite, non-negative number up to ``MAX_LOAD_N``."""
+    from ..problem import check_load
+
     try:
         value = float(text)
     except ValueError:
         raise InvalidValue(f"--load: '{text}' is not a number of newtons") from None
-    if not math.isfinite(value) or value < 0:
-        raise InvalidValue(f"--load must be a finite, non-negative number of newtons, got {text}")
-    return value
+    return check_load(value)
 
 
 def parse_without(text: str | None, names: Sequence[str]) -> tuple[str, ...]:
@@ -202,6 +204,8 @@ def add_solve_options(p: argparse.ArgumentParser) -> None:
 
 def sorted_postures(args, skeleton, names=None):
     names = list(names) if names else io.available("postures", args.postures)
+    if not names:
+        raise InvalidValue(f"no posture files (*.toml) in {args.postures}")
     postures = [io.load_posture(n, args.postures, skeleton) for n in names]
     if set(names) <= set(PAPER_ORDER):
         postures.sort(key=lambda p: PAPER_ORDER.index(p.name))

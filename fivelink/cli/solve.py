@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import sys
 
+from ..exceptions import InvalidValue
 from ..report import (
     compare_paper,
     format_comparison,
@@ -56,6 +57,8 @@ def cmd_report(args) -> int:
 def cmd_compare(args) -> int:
     skeleton = skeleton_of(args)
     load = parse_load(args.load)
+    if load <= 0:
+        raise InvalidValue("compare-paper scales the paper's 10 N values: give --load > 0")
     study = run_study(args, skeleton, sorted_postures(args, skeleton), load)
     print(format_comparison(compare_paper(study.of(-1), load)))
     return 0

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..spec import BODY_NAMES, JOINT_NAMES, Load, Posture, Skeleton
 from ..units import DEG, MM
 from .skeleton import load_skeleton
 from .toml import Table, read_toml, resolve
+
+#: A load point may lie at most this far [mm] from the joint axis of its bone: the distal
+#: phalanx is about 25 mm long, the metacarpal about 45 mm (an object held in the grip adds
+#: little).
+MAX_LOAD_REACH_MM = 80.0
 
 
 def load_posture(
@@ -39,7 +46,17 @@ def load_posture(
                 raise lt.fail("landmark", f"landmark '{lname}' is on {mark.body}, not {body}")
             point = mark.position
         else:
-            point = lt.vector("point_mm") * MM
+            point = lt.point_mm("point_mm") * MM
+            skel = skeleton or load_skeleton()
+            if body in ("distal_phalanx", "proximal_phalanx", "metacarpal"):
+                origin = next(j.point for j in skel.joints if j.child == body)
+                reach = float(np.linalg.norm(point - origin)) / MM
+                if reach > MAX_LOAD_REACH_MM:
+                    raise lt.fail(
+                        "point_mm",
+                        f"the load point is {reach:.0f} mm from the {body}'s joint axis; "
+                        f"a thumb bone is 25-50 mm long (limit {MAX_LOAD_REACH_MM:g} mm)",
+                    )
         load = Load(
             body=body,
             point=point,

@@ -37,7 +37,7 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
             ControlPoint(
                 name=pname,
                 body=pt.str("body", BODY_NAMES),
-                position=pt.vector("position_mm") * MM,
+                position=pt.point_mm("position_mm") * MM,
                 source=pt.str("source"),
             )
         )

@@ -16,6 +16,9 @@ from ..exceptions import DataFileError, UnknownName
 from ..resources import data_dir
 
 UNIT_TOL = 1e-4  #: a direction whose norm differs from 1 by more than this is an error
+#: Largest distance of any point from the trapezium origin [mm]: the forearm origins of the
+#: extrinsic muscles lie within about 250 mm (an adult forearm is 250-290 mm long).
+MAX_POINT_MM = 400.0
 
 
 def read_toml(path: Path) -> dict[str, Any]:
@@ -109,6 +112,18 @@ class Table:
         if positive and value <= 0.0:
             raise self.fail(key, f"must be > 0, got {value:g}")
         return value
+
+    def point_mm(self, key: builtins.str) -> np.ndarray:
+        """A 3-vector [mm] within ``MAX_POINT_MM`` of the trapezium origin."""
+        vec = self.vector(key)
+        dist = float(np.linalg.norm(vec))
+        if dist > MAX_POINT_MM:
+            raise self.fail(
+                key,
+                f"the point is {dist:.0f} mm from the trapezium origin; anatomical points lie "
+                f"within {MAX_POINT_MM:g} mm (the forearm is 250-290 mm long)",
+            )
+        return vec
 
     def vector(self, key: builtins.str, n: int = 3, unit: bool = False) -> np.ndarray:
         value = self.get(key)

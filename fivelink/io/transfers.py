@@ -42,7 +42,7 @@ def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
             ControlPoint(
                 name=pt.str("name"),
                 body=pt.str("body", BODY_NAMES),
-                position=pt.vector("position_mm") * MM,
+                position=pt.point_mm("position_mm") * MM,
                 source=pt.str("source"),
             )
         )

@@ -17,7 +17,7 @@ from ..activeset import refine
 from ..exceptions import InfeasibleLoad, SolverFailed
 from ..problem import ScaledQP, StressProblem
 from ..solution import Solution
-from .registry import BACKENDS, available_solvers, get_backend
+from .registry import BACKENDS, available_solvers, get_backend, other_solvers_hint
 
 #: Backends in order of preference; the first is the default.
 SOLVERS: tuple[str, ...] = tuple(BACKENDS)
@@ -54,6 +54,7 @@ def check_feasible(problem: StressProblem) -> None:
             resid,
             problem.removed,
             problem.dof_names,
+            problem.provenance.get("sigma_max_N_per_cm2"),  # type: ignore[arg-type]
         )
 
 
@@ -136,9 +137,18 @@ def _solve_exact(problem: StressProblem, qp: ScaledQP, backend):
 
 
 def _solve_general(problem: StressProblem, qp: ScaledQP, solver: str, backend):
-    """A general backend: NNLS feasibility first, redundant rows dropped."""
+    """A general backend: NNLS feasibility first, redundant rows dropped; a backend that
+    fails on a load NNLS can balance says so and names the other solvers."""
     check_feasible(problem)
-    return backend_solve(qp, backend)
+    try:
+        return backend_solve(qp, backend)
+    except SolverFailed as exc:
+        raise SolverFailed(
+            solver,
+            f"{exc.status}; the load can be balanced (non-negative least squares)",
+            problem,
+            hint=other_solvers_hint(solver),
+        ) from None
 
 
 def backend_solve(qp: ScaledQP, backend) -> tuple[np.ndarray, str, float]:
@@ -155,9 +165,13 @@ def backend_solve(qp: ScaledQP, backend) -> tuple[np.ndarray, str, float]:
             0.0,
         )
     else:
+        # solve for y = x / s with moments of order 100 N·mm whatever the load: the backends'
+        # tolerances and interior-point scalings are tuned for numbers of order 1
+        s = max(1.0, float(np.max(np.abs(reduced.d))) / 100.0)
         start = time.perf_counter()
-        x0, status = backend(reduced)
+        y, status = backend(ScaledQP(R=reduced.R, d=reduced.d / s, h=reduced.h, ub=reduced.ub / s))
         elapsed = time.perf_counter() - start
+        x0 = s * np.asarray(y, dtype=float)
     return x0, status, elapsed
 
 
