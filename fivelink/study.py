@@ -19,7 +19,7 @@ import numpy as np
 
 from . import whatif
 from .criteria import DEFAULT_CRITERION
-from .exceptions import FivelinkError, InfeasibleLoad, UnknownName
+from .exceptions import FivelinkError, InfeasibleLoad, SolverFailed, UnknownName
 from .model import build_thumb_model
 from .paths import PathModel, compile_paths
 from .problem import build_problem
@@ -60,6 +60,17 @@ class Scenario:
         for joint, opts in self.axes:
             skeleton = whatif.perturb_axis(skeleton, joint, **opts)  # type: ignore[arg-type]
         return skeleton
+
+    def provenance(self) -> dict[str, object]:
+        """The scenario's edits, for a problem's provenance (JSON-ready)."""
+        return {
+            "scenario": self.label,
+            "without": list(self.without),
+            "pcsa_scale": dict(self.pcsa_scale),
+            "transfers": [t.name for t in self.transfers],
+            "transfer_files": [t.path for t in self.transfers],
+            "axes": [f"{j}:" + ",".join(f"{k}={v}" for k, v in o.items()) for j, o in self.axes],
+        }
 
     def tendons(self, tendons: Sequence[Tendon]) -> tuple[Tendon, ...]:
         """The tendon set with this scenario's transfers."""
@@ -145,6 +156,7 @@ class Outcome:
         solution: Muscle forces and multipliers (None when not ``ok``).
         reactions: CMC, MP and IP reactions (empty when not ``ok``).
         diagnosis: Why no admissible forces balance the load (None when ``ok``).
+        failure: A solver that failed on a load that can be balanced (None when ``ok``).
     """
 
     scenario: str
@@ -154,6 +166,7 @@ class Outcome:
     solution: Solution | None = None
     reactions: Mapping[str, JointReaction] = field(default_factory=dict)
     diagnosis: InfeasibleLoad | None = None
+    failure: SolverFailed | None = None
 
     @property
     def ok(self) -> bool:
@@ -166,10 +179,17 @@ class Outcome:
         return self.posture
 
     def solved(self) -> Solution:
-        """The solution; raises the diagnosis when the load could not be balanced."""
+        """The solution; raises the diagnosis (or the solver failure) when there is none."""
         if self.solution is None:
-            raise self.diagnosis or FivelinkError(f"'{self.posture}' was not solved")
+            raise (
+                self.diagnosis or self.failure or FivelinkError(f"'{self.posture}' was not solved")
+            )
         return self.solution
+
+    @property
+    def reason(self) -> str:
+        """Why there is no solution ("" when ``ok``)."""
+        return "" if self.ok else str(self.diagnosis or self.failure)
 
     def forces(self) -> dict[str, float]:
         """Force [N] of every muscle of the model (removed ones at 0)."""
@@ -214,12 +234,14 @@ def solve_posture(
         pcsa_scale=sc.pcsa_scale,
         allow_out_of_range=allow_out_of_range,
         criterion=sc.criterion,
-        provenance={"scenario": sc.label},
+        provenance=sc.provenance(),
     )
     try:
         solution = solve(problem, solver)
     except InfeasibleLoad as exc:
         return Outcome(sc.label, posture.name, problem.load_n, paths, diagnosis=exc)
+    except SolverFailed as exc:
+        return Outcome(sc.label, posture.name, problem.load_n, paths, failure=exc)
     return Outcome(
         sc.label, posture.name, problem.load_n, paths, solution, joint_reactions(paths, solution)
     )

@@ -15,6 +15,8 @@ from ..report import (
     format_scenarios,
     result_to_csv,
     result_to_dict,
+    study_to_csv,
+    study_to_dict,
 )
 from .args import (
     add_data_options,
@@ -29,9 +31,16 @@ from .args import (
 
 
 def cmd_solve(args) -> int:
+    """One rule for every format: a what-if reports each scenario (one that cannot be balanced
+    says so) and exits 0; a plain solve that cannot be balanced is an error (exit 1)."""
     study, posture, load = one_posture(args, "solve")
-    if len(study.scenarios) > 1 and not (args.json or args.csv):
-        print(format_scenarios(study, load))
+    if len(study.scenarios) > 1:
+        if args.json:
+            print(json.dumps(study_to_dict(study), indent=2))
+        elif args.csv:
+            sys.stdout.write(study_to_csv(study))
+        else:
+            print(format_scenarios(study, load))
         return 0
     res = study.of(-1)[posture.name].raise_for_status()
     if args.json:
@@ -47,7 +56,11 @@ def cmd_report(args) -> int:
     skeleton = skeleton_of(args)
     load = parse_load(args.load)
     study = run_study(args, skeleton, sorted_postures(args, skeleton), load)
-    if len(study.scenarios) > 1:
+    if args.json:
+        print(json.dumps(study_to_dict(study), indent=2))
+    elif args.csv:
+        sys.stdout.write(study_to_csv(study))
+    elif len(study.scenarios) > 1:
         print(format_scenarios(study, load))
     else:
         print(format_report(study.of(0), load))
@@ -77,6 +90,9 @@ def register(sub) -> None:
     p = sub.add_parser("report", help="Tables 1-3 of the paper for the four postures")
     add_data_options(p)
     add_solve_options(p)
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print JSON (every scenario and posture)")
+    fmt.add_argument("--csv", action="store_true", help="print long-format CSV")
     p.set_defaults(func=cmd_report)
     p = sub.add_parser(
         "compare-paper", help="our Tables 1-3 next to the paper's, with the recruitment check"

@@ -5,7 +5,14 @@ imported on first use)."""
 from __future__ import annotations
 
 from .compare import Comparison, compare_paper, format_comparison
-from .export import muscle_table, result_to_csv, result_to_dict
+from .export import (
+    muscle_table,
+    outcome_to_dict,
+    result_to_csv,
+    result_to_dict,
+    study_to_csv,
+    study_to_dict,
+)
 from .tables import format_table
 from .text import SURFACE_LABELS, format_report, format_result
 from .whatif import format_scenarios, restoration
@@ -20,7 +27,10 @@ __all__ = [
     "format_scenarios",
     "format_table",
     "muscle_table",
+    "outcome_to_dict",
     "restoration",
     "result_to_csv",
     "result_to_dict",
+    "study_to_csv",
+    "study_to_dict",
 ]

@@ -9,7 +9,7 @@ import io as _io
 import numpy as np
 
 from ..spec import JOINT_NAMES
-from ..study import Outcome
+from ..study import Outcome, Study
 from ..units import CM2, DEG, MM, N_MM
 from ..version import __version__
 
@@ -23,6 +23,7 @@ def muscle_table(outcome: Outcome) -> dict[str, tuple[float, float, float]]:
         pcsa = tendon.pcsa[sol.problem.pcsa_set] / CM2
         if name in sol.problem.muscles:
             i = sol.problem.muscles.index(name)
+            pcsa = float(sol.problem.pcsa[i] / CM2)  # as used (a palsy may have scaled it)
             out[name] = (float(sol.forces[i]), float(sol.stress[i]), pcsa)
         else:
             out[name] = (0.0, 0.0, pcsa)
@@ -39,6 +40,7 @@ def result_to_dict(outcome: Outcome) -> dict:
             col = prob.R[:, prob.muscles.index(name)]
             arms[name] = {j: float(col[k] / MM) for k, j in enumerate(prob.dof_names)}
     return {
+        "ok": True,
         "posture": prob.posture,
         "load_N": prob.load_n,
         "angles_deg": {
@@ -91,6 +93,55 @@ def result_to_dict(outcome: Outcome) -> dict:
             for name, r in outcome.reactions.items()
         },
     }
+
+
+def outcome_to_dict(outcome: Outcome) -> dict:
+    """``result_to_dict`` of a solved outcome; for one without a solution, why not."""
+    if outcome.ok:
+        return result_to_dict(outcome)
+    d = outcome.diagnosis
+    return {
+        "ok": False,
+        "posture": outcome.posture,
+        "load_N": outcome.load_n,
+        "scenario": outcome.scenario,
+        "unbalanced": list(d.unbalanced) if d is not None else [],
+        "residual_Nmm": (
+            {j: float(r) for j, r in zip(d.dof_names, d.residual_nmm, strict=True)} if d else {}
+        ),
+        "error": outcome.reason,
+    }
+
+
+def study_to_dict(study: Study) -> dict:
+    """Every scenario, posture and load of a study (``report --json``, what-if ``solve --json``)."""
+    return {
+        "ok": all(o.ok for o in study.outcomes),
+        "loads_N": list(study.loads),
+        "postures": list(study.postures),
+        "scenarios": [
+            {
+                "label": sc.label,
+                "outcomes": [outcome_to_dict(o) for o in study.outcomes if o.scenario == sc.label],
+            }
+            for sc in study.scenarios
+        ],
+    }
+
+
+def study_to_csv(study: Study) -> str:
+    """Long-format CSV of a study: scenario, posture, load, then the columns of ``result_to_csv``."""
+    buf = _io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["scenario", "posture", "load_N", "section", "name", "quantity", "value", "unit"])
+    for o in study.outcomes:
+        if not o.ok:
+            w.writerow([o.scenario, o.posture, o.load_n, "error", "", "reason", o.reason, ""])
+            continue
+        rows = list(csv.reader(_io.StringIO(result_to_csv(o))))[1:]
+        for r in rows:
+            w.writerow([o.scenario, o.posture, o.load_n, *r])
+    return buf.getvalue()
 
 
 def result_to_csv(outcome: Outcome) -> str:

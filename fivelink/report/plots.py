@@ -92,11 +92,17 @@ def plot_forces(results: Mapping[str, Outcome], path=None, stress: bool = False)
         table = muscle_table(res)
         values = [table[m][1 if stress else 0] for m in pm.names]
         ax.bar(x + (k - (len(solved) - 1) / 2) * width, values, width, label=name)
-    ax.set_xticks(x, pm.names)
+    first = next(iter(results.values()))
+    ok = next((r for r in results.values() if r.ok), None)
+    removed = set(ok.solved().problem.removed) if ok is not None else set()
+    ax.set_xticks(x, [f"{m}\n(paralysed)" if m in removed else m for m in pm.names])
     ax.set_xlabel("muscle")
     ax.set_ylabel("stress [N/cm^2]" if stress else "force [N]")
-    load = next(iter(solved.values())).load_n if solved else 0.0
-    ax.set_title(f"muscle {'stress' if stress else 'force'}, {load:g} N load")
+    title = f"muscle {'stress' if stress else 'force'}, {first.load_n:g} N load, {first.scenario}"
+    missing = [n for n, r in results.items() if not r.ok]
+    if missing:
+        title += f"\nnot balanceable: {', '.join(missing)}"
+    ax.set_title(title)
     ax.legend()
     fig.tight_layout()
     if path is not None:

@@ -89,7 +89,9 @@ def format_report(results: Mapping[str, Outcome], load_n: float) -> str:
     pm = next(iter(results.values())).paths
 
     def cell(n, fn):
-        return fn(solved[n]) if n in solved else "infeasible"
+        if n in solved:
+            return fn(solved[n])
+        return "infeasible" if results[n].diagnosis is not None else "solver failed"
 
     first = next(iter(solved.values()), None)
     header = f"Load {load_n:g} N" + (
@@ -154,5 +156,5 @@ def format_report(results: Mapping[str, Outcome], load_n: float) -> str:
     out.append("Equilibrium residual max |R f + tau| [N·mm]: " + ", ".join(resid))
     for n, r in results.items():
         if not r.ok:
-            out.append(f"{n}: {r.diagnosis}")
+            out.append(f"{n}: {r.reason}")
     return "\n".join(out)

@@ -35,8 +35,9 @@ def _force_cell(o: Outcome, muscle: str) -> str:
 
 def _unbalanced(o: Outcome) -> str:
     d = o.diagnosis
-    assert d is not None
-    return ", ".join(
+    if d is None:  # a solver failure, not an unbalanced load
+        return o.reason
+    return "cannot be balanced; unbalanced hinges " + ", ".join(
         f"{j} ({v:+.1f} N·mm)"
         for j, v in zip(d.dof_names, d.residual_nmm, strict=True)
         if j in d.unbalanced
@@ -71,7 +72,7 @@ def format_scenarios(study: Study, load_n: float | None = None) -> str:
         out.append(format_table(["muscle force [N]", *labels], rows))
         for lab, o in zip(labels, cols, strict=True):
             if not o.ok:
-                out.append(f"  {lab}: cannot be balanced; unbalanced hinges {_unbalanced(o)}")
+                out.append(f"  {lab}: {_unbalanced(o)}")
         if len(cols) >= 3:
             out.append(f"  {labels[2]}: {restoration(cols[0], cols[1], cols[2])}")
     return "\n".join(out)

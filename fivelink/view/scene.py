@@ -32,6 +32,7 @@ MOMENT_COLOUR = 0xFF00C8  #: reaction moments (double-headed)
 LOAD_COLOUR = 0x00E040  #: the applied load
 BONE_COLOUR = 0xE8DCC8
 INACTIVE_COLOUR = 0xA0A0A0
+PARALYSED_COLOUR = 0x5030A0  #: tendons of paralysed (removed) muscles
 BALL_COLOUR = 0x606060  #: centre of a spherical CMC
 ARROW_SIZE: dict[str, float] = {
     "shaft_radius": 1.0 * MM,
@@ -172,7 +173,9 @@ def build_scene(result: Outcome) -> Scene:
     for tendon in pm.tendons:
         f = forces.get(tendon.name, 0.0)
         pts = tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs)
-        if f > 1e-6:
+        if tendon.name in prob.removed:  # paralysed: not "inactive"
+            items[f"fivelink/tendons/{tendon.name}"] = Polyline(pts, PARALYSED_COLOUR, 0.8, 1.0)
+        elif f > 1e-6:
             items[f"fivelink/tendons/{tendon.name}"] = Polyline(
                 pts, _force_colour(f / fmax), 1.0, 1.0 + 4.0 * f / fmax
             )
@@ -204,9 +207,16 @@ def build_scene(result: Outcome) -> Scene:
             (f"reaction force (1 mm = {fscale:g} N)", FORCE_COLOUR),
             (f"reaction moment, double head (1 mm = {mscale:g} N·mm)", MOMENT_COLOUR),
             (f"load {prob.load_n:g} N (1 mm = {lscale:g} N)", LOAD_COLOUR),
+            *(
+                ((f"paralysed: {', '.join(prob.removed)}", PARALYSED_COLOUR),)
+                if prob.removed
+                else ()
+            ),
             ("tendon: yellow -> red = more force; grey = inactive", 0xFF6E00),
         )
     )
-    title = f"{prob.posture}, {prob.load_n:g} N load, solver {sol.solver}"
+    title = f"{prob.posture}, {prob.load_n:g} N load, solver {sol.solver}" + (
+        f", {result.scenario}" if result.scenario != "intact" else ""
+    )
     centre = lm("mc1_head_surface")
     return Scene(items, fscale, mscale, lscale, title, legend, centre)
