@@ -17,6 +17,10 @@ ACTIVE_N = 1e-6
 RESIDUAL_TOL_NMM = 1e-9
 #: Relative tolerance of the KKT checks.
 KKT_TOL = 1e-8
+#: A muscle stress above this [N/cm^2] is physically implausible: it exceeds the specific
+#: tension AnyBody's AMMR assigns to human muscle (90 N/cm^2, Body/AAUHuman/HumanModel.any);
+#: the model then needs more force than the muscle can give (a geometry or data problem).
+PLAUSIBLE_STRESS_N_PER_CM2 = 100.0
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,27 @@ class Solution:
     def objective(self) -> float:
         """The criterion's value [``problem.criterion.unit``]."""
         return self.problem.objective(self.forces)
+
+    def implausible(self) -> list[tuple[str, float]]:
+        """(muscle, stress [N/cm^2]) of the muscles above ``PLAUSIBLE_STRESS_N_PER_CM2``."""
+        return [
+            (m, float(s))
+            for m, s in zip(self.problem.muscles, self.stress, strict=True)
+            if s > PLAUSIBLE_STRESS_N_PER_CM2
+        ]
+
+    def warnings(self) -> list[str]:
+        """Plain-language warnings about a physically implausible result."""
+        bad = self.implausible()
+        if not bad:
+            return []
+        parts = ", ".join(f"{m} {s:.0f} N/cm^2" for m, s in bad)
+        return [
+            f"implausible: {parts} exceed{'s' if len(bad) == 1 else ''} "
+            f"{PLAUSIBLE_STRESS_N_PER_CM2:g} N/cm^2, more than muscle can develop "
+            "(AMMR specific tension 90 N/cm^2); the geometry or data ask too much of "
+            f"{'this muscle' if len(bad) == 1 else 'these muscles'}"
+        ]
 
     def residual(self) -> np.ndarray:
         """R f + tau per hinge [N·mm]."""

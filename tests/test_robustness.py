@@ -298,3 +298,17 @@ def test_report_json_and_csv(capsys):
     assert len(doc["scenarios"][0]["outcomes"]) == 4
     code, out, _ = run(capsys, "report", "--csv")
     assert code == 0 and out.splitlines()[0].startswith("scenario,posture,load_N,section")
+
+
+def test_a_physically_implausible_result_says_so(capsys):
+    code, out, _ = run(capsys, "solve", "wide-grasp")
+    assert code == 0 and "warning: implausible: " in out and "APL 566 N/cm^2" in out
+    code, out, _ = run(capsys, "solve", "key-pinch", "--json")
+    assert json.loads(out)["warnings"] == []
+    code, out, _ = run(capsys, "solve", "wide-grasp", "--json")
+    assert "APL" in json.loads(out)["warnings"][0]
+
+
+def test_a_name_too_long_for_the_file_system_is_an_unknown_name(capsys):
+    """Found by the fuzzer: a 300-character posture name raised OSError (ENAMETOOLONG)."""
+    one_error_line(capsys, "solve", "x" * 300, match="Unknown posture 'xxxx")

@@ -53,6 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as exc:  # a file the system refuses (name too long, no space, ...)
+        sys.stderr.write(f"fivelink: error: {exc.strerror or exc}: {exc.filename or ''}\n")
+        return 1
 
 
 def entry() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from .. import io
+from ..exceptions import InvalidValue
 from ..report.tables import format_table
 from ..spec import JOINT_NAMES, PCSA_SETS
 from ..units import CM2, DEG, MM
@@ -14,7 +15,10 @@ from .args import add_data_options, add_posture_options, compiled_paths, posture
 def cmd_postures(args) -> int:
     skeleton = skeleton_of(args)
     rows = []
-    for name in io.available("postures", args.postures):
+    names = io.available("postures", args.postures)
+    if not names:
+        raise InvalidValue(f"no posture files (*.toml) in {args.postures}")
+    for name in names:
         p = io.load_posture(name, args.postures, skeleton)
         angles = ", ".join(f"{p.angles[j] / DEG:g}" for j in JOINT_NAMES)
         load = (

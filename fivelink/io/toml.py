@@ -148,9 +148,15 @@ def resolve(kind: str, name_or_path: str | Path, directory: str | Path | None = 
     """Path of a data file given its name (looked up in ``directory`` or the shipped one) or
     its path."""
     candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" and candidate.is_file():
+    try:
+        is_file, is_dir = candidate.is_file(), candidate.is_dir()
+    except OSError:  # e.g. a name too long for the file system: not a path, a bad name
+        raise UnknownName(
+            kind.rstrip("s"), str(name_or_path)[:80], available(kind, directory)
+        ) from None
+    if candidate.suffix == ".toml" and is_file:
         return candidate
-    if candidate.is_dir():  # a directory holding exactly one file of this kind
+    if is_dir:  # a directory holding exactly one file of this kind
         files = sorted(candidate.glob("*.toml"))
         if len(files) == 1:
             return files[0]
@@ -160,8 +166,12 @@ def resolve(kind: str, name_or_path: str | Path, directory: str | Path | None = 
         )
     base = Path(directory) if directory is not None else data_dir(kind)
     path = base / f"{name_or_path}.toml"
-    if not path.is_file():
-        raise UnknownName(kind.rstrip("s"), str(name_or_path), available(kind, directory))
+    try:
+        found = path.is_file()
+    except OSError:
+        found = False
+    if not found:
+        raise UnknownName(kind.rstrip("s"), str(name_or_path)[:80], available(kind, directory))
     return path
 
 

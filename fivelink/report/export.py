@@ -60,6 +60,7 @@ def result_to_dict(outcome: Outcome) -> dict:
         "dofs": list(prob.dof_names),
         "without": list(prob.removed),
         "objective": {"value": sol.objective, "unit": prob.criterion.unit},
+        "warnings": sol.warnings(),
         "objective_N2_per_cm4": sol.objective,
         "muscles": {
             name: {

@@ -78,6 +78,7 @@ def format_result(res: Outcome) -> str:
     lines += [
         "",
         f"equilibrium residual max |R f + tau| = {resid:.2e} N·mm over the {len(prob.dof_names)} equilibrium axes",
+        *(f"warning: {w}" for w in sol.warnings()),
     ]
     return "\n".join(lines)
 
@@ -154,6 +155,8 @@ def format_report(results: Mapping[str, Outcome], load_n: float) -> str:
         out += ["", "Trapezium force / load: " + ", ".join(ratio)]
     resid = [f"{n} {np.abs(r.solved().residual()).max():.1e}" for n, r in solved.items()]
     out.append("Equilibrium residual max |R f + tau| [N·mm]: " + ", ".join(resid))
+    for n, r in solved.items():
+        out += [f"warning: {n}: {w}" for w in r.solved().warnings()]
     for n, r in results.items():
         if not r.ok:
             out.append(f"{n}: {r.reason}")

@@ -1,0 +1,166 @@
+"""A fuzzer that keeps the defects out: hostile command lines and malformed data directories
+through the real CLI in a subprocess. Whatever the input: exit code 0 or 1, no traceback, no
+abort signal, stdout parseable when --json is given, one line on stderr on error.
+
+Budget: ``FIVELINK_FUZZ_EXAMPLES`` cases per test (default 60, about half a minute); run longer
+with e.g. ``FIVELINK_FUZZ_EXAMPLES=2000 pytest tests/test_fuzz.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fivelink.resources import data_dir
+
+EXAMPLES = int(os.environ.get("FIVELINK_FUZZ_EXAMPLES", "60"))
+SETTINGS = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+
+HOSTILE = ["", " ", "nan", "inf", "-inf", "-1", "0", "1e308", "1e-308", "ünïcode", "a b", "FPL-2",
+           "../../etc/passwd", "x" * 300, "1,2", "=", ",", "cmc_fe=", "=5", "key-pinch"]  # fmt: skip
+VALUES = {
+    "--load": ["10", "0", "250", *HOSTILE],
+    "--solver": ["exact", "osqp", "clarabel", "ipopt", *HOSTILE],
+    "--criterion": ["stress2", "force2", *HOSTILE],
+    "--sigma-max": ["35.4", "1", *HOSTILE],
+    "--without": ["FPL", "FPL,APB", "FPL,FPB,EPL,EPB,OPP,ADP,APL,APB,FDI", *HOSTILE],
+    "--palsy": ["low-median", "ulnar", "radial", *HOSTILE],
+    "--transfer": ["opponensplasty-fds4", "adductorplasty-ecrb", "/tmp", *HOSTILE],
+    "--axis": ["cmc_aa:offset_mm=2", "mp_fe:tilt_deg=5,tilt_about=z", "cmc_fe:toward=up", *HOSTILE],
+    "--angles": ["cmc_fe=10", "ip_fe=200", "cmc_fe=1,cmc_fe=2", *HOSTILE],
+    "--model": ["hollister-ruhm", "spherical-cmc", *HOSTILE],
+    "--mp-order": ["fe_proximal", "aa_proximal", *HOSTILE],
+    "--pcsa-set": ["jacobson-lieber", "ruhm", *HOSTILE],
+}
+COMMANDS = {
+    "solve": (["key-pinch", "tip-pinch", "wide-grasp", *HOSTILE], ["--json", "--csv", None]),
+    "report": ([None], ["--json", "--csv", None]),
+    "compare-paper": ([None], [None]),
+    "moment-arms": (["key-pinch", None, *HOSTILE], ["--json", None]),
+    "postures": ([None], [None]),
+    "muscles": ([None], [None]),
+}
+
+
+@st.composite
+def command_lines(draw):
+    cmd = draw(st.sampled_from(sorted(COMMANDS)))
+    positionals, formats = COMMANDS[cmd]
+    argv = [cmd]
+    pos = draw(st.sampled_from(positionals))
+    if pos is not None:
+        argv.append(pos)
+    allowed = {
+        "solve": VALUES,
+        "report": VALUES,
+        "compare-paper": VALUES,
+        "moment-arms": {k: VALUES[k] for k in ("--angles", "--model", "--mp-order", "--pcsa-set")},
+        "postures": {k: VALUES[k] for k in ("--model", "--mp-order")},
+        "muscles": {k: VALUES[k] for k in ("--pcsa-set",)},
+    }[cmd]
+    for opt in draw(st.lists(st.sampled_from(sorted(allowed)), max_size=3, unique=True)):
+        argv += [opt, draw(st.sampled_from(allowed[opt]))]
+    fmt = draw(st.sampled_from(formats))
+    if fmt:
+        argv.append(fmt)
+    if draw(st.booleans()) and cmd in ("solve", "report"):
+        argv.append(draw(st.sampled_from(["--bogus", "--posture", "-x", "--allow-out-of-range"])))
+    return argv
+
+
+def check_run(argv: list[str], cwd: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "fivelink", *argv],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=120,
+        env={**os.environ, "PYTHONWARNINGS": "ignore"},
+    )
+    where = f"fivelink {' '.join(argv)}"
+    assert proc.returncode in (0, 1), f"{where}: exit {proc.returncode}\n{proc.stderr[-800:]}"
+    assert "Traceback" not in proc.stderr, f"{where}:\n{proc.stderr[-1500:]}"
+    if proc.returncode == 1:
+        lines = proc.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith("fivelink: error:"), (
+            f"{where}:\n{proc.stderr}"
+        )
+    elif "--json" in argv:
+        json.loads(proc.stdout)
+
+
+@SETTINGS
+@given(argv=command_lines())
+def test_fuzz_command_lines(argv, tmp_path_factory):
+    check_run(argv, tmp_path_factory.mktemp("cwd"))
+
+
+MUTATIONS = ("number", "delete_line", "duplicate_line", "truncate", "empty", "garbage",
+             "string_for_number", "name", "bytes")  # fmt: skip
+ODD_NUMBERS = ["nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "0", "-0.0", "true", '"7"', "[]"]
+
+
+def mutate(text: str, how: str, k: int, value: str) -> str | bytes:
+    lines = text.splitlines()
+    i = k % max(len(lines), 1)
+    if how == "number":
+        nums = list(re.finditer(r"(?<![\w.])-?\d+(\.\d+)?(e-?\d+)?(?![\w.])", text))
+        if nums:
+            m = nums[k % len(nums)]
+            return text[: m.start()] + value + text[m.end() :]
+    if how == "delete_line":
+        return "\n".join(lines[:i] + lines[i + 1 :])
+    if how == "duplicate_line":
+        return "\n".join(lines[: i + 1] + lines[i:])
+    if how == "truncate":
+        return text[: k % max(len(text), 1)]
+    if how == "empty":
+        return ""
+    if how == "garbage":
+        return "\n".join(lines[:i] + ["[[[ = oops", *lines[i:]])
+    if how == "string_for_number":
+        return re.sub(r"= (-?\d+(\.\d+)?)\n", '= "x"\n', text, count=1 + k % 3)
+    if how == "name":
+        return re.sub(r'^name = "[^"]*"', f'name = "{value}"', text, count=1, flags=re.M)
+    return b"\xff\xfe" + text.encode()  # "bytes": not UTF-8
+
+
+@SETTINGS
+@given(
+    kind=st.sampled_from(["tendons", "postures", "models"]),
+    index=st.integers(0, 50),
+    how=st.sampled_from(MUTATIONS),
+    k=st.integers(0, 10_000),
+    value=st.sampled_from(ODD_NUMBERS + ["FPL", "EPL", "", "a b", "ünï"]),
+    cmd=st.sampled_from(
+        [["solve", "key-pinch", "--json"], ["report"], ["moment-arms", "tip-pinch"]]
+    ),
+)
+def test_fuzz_data_directories(kind, index, how, k, value, cmd, tmp_path_factory):
+    root = tmp_path_factory.mktemp("data")
+    dirs = {}
+    for d in ("tendons", "postures", "models"):
+        shutil.copytree(data_dir(d), root / d)
+        dirs[d] = root / d
+    files = sorted(dirs[kind].glob("*.toml"))
+    target = files[index % len(files)]
+    new = mutate(target.read_text(), how, k, value)
+    if isinstance(new, bytes):
+        target.write_bytes(new)
+    else:
+        target.write_text(new)
+    argv = [*cmd, "--tendons", str(dirs["tendons"]), "--postures", str(dirs["postures"])]
+    argv += ["--models-dir", str(dirs["models"])]
+    check_run(argv, root)
