@@ -9,6 +9,7 @@ sample has a status with its reason.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -103,8 +104,12 @@ class PostureSolver:
         self.check_range, self.threads = check_range, threads
         self._single: tuple[Callable[[], None], dict[str, np.ndarray]] | None = None
 
-    def batch(self, q: np.ndarray, load_n: float | np.ndarray = 10.0) -> BatchResult:
-        """N postures (N, 5) [rad] at loads [N] (scalar or (N,))."""
+    def batch(
+        self, q: np.ndarray, load_n: float | np.ndarray = 10.0, *, retry: bool = True
+    ) -> BatchResult:
+        """N postures (N, 5) [rad] at loads [N] (scalar or (N,)). ``retry=False`` leaves
+        the samples the kernel did not solve as "not converged" instead of re-solving them
+        with a general backend (tens of ms each on such near-degenerate samples)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if q.ndim != 2 or q.shape[1] != 5:
             raise InvalidValue(f"q must have shape (N, 5) [rad], got {q.shape}")
@@ -127,7 +132,8 @@ class PostureSolver:
         )
         status = raw["status"].astype(int)
         fallback = np.zeros(n, dtype=bool)
-        for k in np.flatnonzero((status == kqp.NOT_CONVERGED) | (status == kqp.CHECK_FAILED)):
+        redo = np.flatnonzero((status == kqp.NOT_CONVERGED) | (status == kqp.CHECK_FAILED))
+        for k in redo if retry else redo[:0]:
             pk, hk, uk = (a if a.ndim == 1 else a[k] for a in (self.p, self.h, self.ub))
             res = _fallback(eng, q[k], pk, loads[k], hk, uk)
             if res is not None:
@@ -285,7 +291,9 @@ def _fallback(eng, q, p, load_n, h, ub):
         if not BACKENDS[name].available():
             continue
         try:
-            x0, _status, _t = backend_solve(qp, get_backend(name))
+            with warnings.catch_warnings():  # "may be inaccurate": the checks below decide
+                warnings.simplefilter("ignore")
+                x0, _status, _t = backend_solve(qp, get_backend(name))
         except Exception:  # noqa: BLE001 - a failing backend: try the next
             continue
         result = refine(qp.R, qp.d, qp.h, qp.ub, x0)

@@ -22,6 +22,10 @@ def cmd_plot(args) -> int:
     from ..report import plots
 
     check_output_path(args.output, FIGURE_SUFFIXES, "-o")
+    if args.what == "sensitivity":
+        plots.plot_sensitivity(args.file, path=args.output)
+        print(f"wrote {args.output}")
+        return 0
     skeleton = skeleton_of(args)
     if args.what == "moment-arms":
         pm = compiled_paths(skeleton, io.load_tendons(args.tendons))
@@ -57,6 +61,12 @@ def register(sub) -> None:
     )
     pa.add_argument("-o", "--output", required=True, help="output file")
     pa.set_defaults(func=cmd_plot)
+    ps = plot_sub.add_parser(
+        "sensitivity", help="histograms and a tornado chart of a saved sensitivity run (.nc)"
+    )
+    ps.add_argument("file", help="a file written by fivelink sensitivity --save FILE.nc")
+    ps.add_argument("-o", "--output", required=True, help="output file")
+    ps.set_defaults(func=cmd_plot)
     pf = plot_sub.add_parser("forces", help="muscle forces [N] per posture as bars")
     add_data_options(pf)
     add_solve_options(pf)

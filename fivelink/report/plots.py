@@ -108,3 +108,52 @@ def plot_forces(results: Mapping[str, Outcome], path=None, stress: bool = False)
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+def plot_sensitivity(file, path=None):
+    """From a saved sensitivity run (NetCDF): histograms of the CMC, MP and IP reaction
+    forces [N] and of the three muscles with the largest median force, and a tornado chart
+    of the input groups' total indices for the CMC force."""
+    from pathlib import Path
+
+    from ..exceptions import DataFileError
+    from ..sensitivity.report import load_saved
+
+    try:
+        saved = load_saved(str(file))
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise DataFileError(Path(file), f"not a fivelink sensitivity file ({exc})") from None
+    cols, doc = saved["columns"], saved["summary"]
+    ok = (cols["status"] == 0) & (cols["design"] <= 1)
+    muscles = sorted(doc["outputs"]["muscles"], key=lambda m: -doc["outputs"]["muscles"][m]["q50"])[
+        :3
+    ]
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7))
+    series = []
+    for s in ("cmc", "mp", "ip"):
+        f = np.linalg.norm([cols[f"{s}_force_{a}_N"][ok] for a in "xyz"], axis=0)
+        series.append((f"|F| {s.upper()} [N]", f))
+    series += [(f"{m} [N]", cols[f"force_{m}_N"][ok]) for m in muscles]
+    for ax, (label, values) in zip(axes.flat, series, strict=False):
+        hi = np.quantile(values, 0.99) if values.size else 1.0
+        ax.hist(values[values <= hi], bins=60, color="0.35")
+        ax.set_xlabel(label + " (to the 99th percentile)")
+        ax.set_ylabel("samples")
+    ax = axes.flat[-1]
+    ix = doc["indices"]["reactions/cmc/force_N"]
+    key = "total" if "total" in next(iter(ix.values()), {}) else "rank_r2"
+    groups = sorted(ix, key=lambda g: ix[g][key])
+    ax.barh(groups, [ix[g][key] for g in groups], color="tab:red")
+    ax.set_xlabel(f"{key} index of |F| CMC")
+    ax.set_title("what drives the trapezium force")
+    for extra in axes.flat[len(series) : -1]:
+        extra.axis("off")
+    fig.suptitle(
+        f"{doc['posture']}, {doc['load_N']:g} N: {doc['independent_samples']} samples, "
+        f"seed {doc['seed']}; cannot be balanced {100 * doc['infeasible_share']:.1f} %"
+    )
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=100)
+    return fig

@@ -1,0 +1,94 @@
+"""``fivelink sensitivity``: Monte Carlo over the uncertain geometry, on the batched kernel."""
+
+from __future__ import annotations
+
+import json
+
+from .. import io
+from ..criteria import CRITERIA, DEFAULT_CRITERION
+from ..exceptions import InvalidValue
+from .args import (
+    add_data_options,
+    add_posture_options,
+    check_output_path,
+    parse_load,
+    parse_without,
+    skeleton_of,
+)
+
+
+def cmd_sensitivity(args) -> int:
+    from ..sensitivity import (
+        default_spreads,
+        format_sensitivity,
+        parse_vary,
+        run_sensitivity,
+        save,
+        summarize,
+    )
+    from ..study import compile_scenario, whatif_scenarios
+
+    if args.samples < 1 or args.samples > 10_000_000:
+        raise InvalidValue(f"--samples must be between 1 and 10000000, got {args.samples}")
+    if args.save:
+        check_output_path(args.save, (".nc", ".parquet"), "--save")
+    skeleton = skeleton_of(args)
+    load = parse_load(args.load)
+    posture = io.load_posture(args.posture, args.postures, skeleton)
+    tendons = io.load_tendons(args.tendons)
+    transfers = [io.load_transfer(f, tendons) for f in dict.fromkeys(args.transfer)]
+    scenarios = whatif_scenarios(
+        tendons,
+        without=parse_without(args.without, [t.name for t in tendons]),
+        palsy=args.palsy,
+        transfers=transfers,
+    )
+    spaces = [(sc.label, compile_scenario(sc, skeleton, tendons)) for sc in scenarios]
+    spreads = parse_vary(args.vary, default_spreads(tuple(tendons)))
+    result = run_sensitivity(
+        spaces,
+        posture,
+        spreads,
+        samples=args.samples,
+        seed=args.seed,
+        load_n=load,
+        pcsa_set=args.pcsa_set,
+        criterion=args.criterion,
+        without=[sc.without for sc in scenarios],
+        pcsa_scale=[dict(sc.pcsa_scale) for sc in scenarios],
+    )
+    doc = summarize(result)
+    if args.save:
+        save(result, doc, args.save)
+    print(json.dumps(doc, indent=2) if args.json else format_sensitivity(doc))
+    if args.save and not args.json:
+        print(f"wrote {args.save}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``sensitivity`` to the subparsers ``sub``."""
+    p = sub.add_parser(
+        "sensitivity", help="Monte Carlo over axes, tendon points, PCSA, angles, load direction"
+    )
+    add_data_options(p)
+    add_posture_options(p, required=True)
+    p.add_argument("--samples", type=int, default=10_000, help="model evaluations")
+    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same numbers)")
+    p.add_argument(
+        "--vary",
+        default=None,
+        help="override spreads: none, or axes=2mm/5deg,points=1mm,pcsa=20%%,angles=10deg,load=5deg",
+    )
+    p.add_argument("--load", default="10", help="load magnitude [N]")
+    p.add_argument("--criterion", choices=tuple(CRITERIA), default=DEFAULT_CRITERION)
+    p.add_argument("--without", default=None, help="paralysed muscles: FPL,APB")
+    p.add_argument("--palsy", default=None, help="nerve-palsy preset: low-median, ulnar, radial")
+    p.add_argument(
+        "--transfer", action="append", default=[], metavar="FILE", help="tendon transfer"
+    )
+    p.add_argument(
+        "--save", default=None, metavar="FILE", help="every sample: FILE.nc or FILE.parquet"
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_sensitivity)
