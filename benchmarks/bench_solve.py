@@ -100,6 +100,17 @@ def main() -> None:
     print(f"{'path':46s} {'us per posture':>15s} {'postures/s':>12s} {'vs cvxpy+OSQP':>14s}")
     for label, us in rows:
         print(f"{label:46s} {us:15.2f} {1e6 / us:12.0f} {base / us:13.0f}x")
+    from fivelink.sensitivity import default_spreads, run_sensitivity, summarize
+
+    spreads = default_spreads(pm.tendons)
+    t0 = time.perf_counter()
+    summarize(run_sensitivity([("intact", pm)], posture, spreads, samples=100_000, progress=False))
+    t_sens = time.perf_counter() - t0
+    print(
+        f"sensitivity, {args.posture}, 100000 samples, every group varied, incl. sampling and "
+        f"statistics: {t_sens:.1f} s ({t_sens * 10:.0f} us/sample; OpenSim's peer figure, a Python "
+        "loop over StaticOptimization, is 13.7 ms/sample: 23 min for 100000)"
+    )
     print(
         f"batch verdicts over the random postures: {batch.ok.sum()} solved, "
         f"{(~batch.ok).sum()} not balanceable; moment arms alone, batched: {arms:.2f} us/posture"

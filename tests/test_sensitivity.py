@@ -157,3 +157,19 @@ def test_saved_file_opens_in_xarray(paths, task_postures, spreads, tmp_path):
     assert "force_FPL_N" in ds and json.loads(ds.attrs["summary_json"])["samples"] == len(
         res.design
     )
+
+
+def test_ctrl_c_keeps_a_consistent_partial_design(paths, task_postures, spreads):
+    calls = []
+
+    def stop_after_first(done, total):
+        calls.append(done)
+        if len(calls) == 9:  # one whole group of 7 blocks (A, B, 5 x AB_i) and 2 more
+            raise KeyboardInterrupt
+
+    res = run_sensitivity([("intact", paths)], task_postures["key-pinch"], spreads,
+                          samples=7 * 5000, progress=False, on_chunk=stop_after_first)  # fmt: skip
+    assert res.interrupted and 0 < len(res.design) < 7 * 5000
+    counts = np.bincount(res.design)
+    assert len(set(counts.tolist())) == 1  # A, B and every AB_i have the same rows
+    assert summarize(res)["interrupted"] is True

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..batch import INFEASIBLE, posture_solver
 from ..criteria import get_criterion
+from ..exceptions import InvalidValue
 from ..paths import PathModel
 from ..spec import SURFACE_NAMES, Posture
 from ..units import CM2
@@ -186,6 +187,12 @@ def run_sensitivity(
         if bar is not None:
             bar.close()
     n_ok = min(len(c) for c in collected)  # a chunk interrupted midway is dropped everywhere
+    if sob:
+        n_ok -= n_ok % (k + 2)  # keep whole groups A, B, AB_1..AB_k of the same base rows
+    if n_ok == 0:
+        raise InvalidValue(
+            "interrupted before the first chunk of samples was done; nothing to report"
+        )
     runs = []
     for (label, pm), chunks in zip(spaces, collected, strict=True):
         chunks = chunks[:n_ok]
