@@ -2,8 +2,9 @@
 through the real CLI in a subprocess. Whatever the input: exit code 0 or 1, no traceback, no
 abort signal, stdout parseable when --json is given, one line on stderr on error.
 
-Budget: ``FIVELINK_FUZZ_EXAMPLES`` cases per test (default 60, about half a minute); run longer
-with e.g. ``FIVELINK_FUZZ_EXAMPLES=2000 pytest tests/test_fuzz.py``.
+Budget: ``FIVELINK_FUZZ_EXAMPLES`` cases per test (default 60, about half a minute, the same
+cases every run); setting it (e.g. ``FIVELINK_FUZZ_EXAMPLES=2000 pytest tests/test_fuzz.py``)
+runs longer with fresh random cases.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ SETTINGS = settings(
     max_examples=EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    # the bounded CI run is the same every time; a long run on demand explores new cases
+    derandomize="FIVELINK_FUZZ_EXAMPLES" not in os.environ,
 )
 
 HOSTILE = ["", " ", "nan", "inf", "-inf", "-1", "0", "1e308", "1e-308", "ünïcode", "a b", "FPL-2",
