@@ -317,6 +317,21 @@ static int feasible(int n, int m, const double *R, const double *d, const double
     return res <= 1e-7 * fmax(1.0, dmax / 1e3);
 }
 
+/* max |R x - d| (g = d - R x) and the tolerance of fivelink.solution.Solution.check:
+ * 1e-9 N.mm, proportionally more for sums of moments above 1000 N.mm. */
+static double residual_and_tolerance(int n, int m, const double *R, const double *d,
+                                     const double *x, const double *g, double dmax, double *tol) {
+    double gmax = 0.0, moments = dmax;
+    for (int j = 0; j < n; ++j) {
+        double row = fabs(d[j]);
+        for (int i = 0; i < m; ++i) row += fabs(R[j * m + i]) * x[i];
+        moments = fmax(moments, row);
+        gmax = fmax(gmax, fabs(g[j]));
+    }
+    *tol = 1e-9 * fmax(1.0, moments / 1e3);
+    return gmax;
+}
+
 /* The QP on one sample. Returns a status; x (m), lam (n), iterations, residual max|Rx - d|. */
 int fl_qp(int n, int m, const double *R, const double *d, const double *h, const double *ub,
           double *x, double *lam, int *iterations, double *residual) {
@@ -343,14 +358,7 @@ int fl_qp(int n, int m, const double *R, const double *d, const double *h, const
     for (int it = 1; it <= FL_MAXIT; ++it) {
         *iterations = it;
         primal(n, m, R, d, h, ub, lam, s, x, free_, g);
-        double gmax = 0.0, moments = dmax;
-        for (int j = 0; j < n; ++j) {
-            double row = fabs(d[j]);
-            for (int i = 0; i < m; ++i) row += fabs(R[j * m + i]) * x[i];
-            moments = fmax(moments, row);
-            gmax = fmax(gmax, fabs(g[j]));
-        }
-        double tol = 1e-9 * fmax(1.0, moments / 1e3);
+        double tol, gmax = residual_and_tolerance(n, m, R, d, x, g, dmax, &tol);
         if (gmax <= 1e-6 * tol || (gmax <= tol && stalls >= 3)) {
             status = FL_SOLVED;
             break;
@@ -387,15 +395,9 @@ int fl_qp(int n, int m, const double *R, const double *d, const double *h, const
         for (int j = 0; j < n; ++j) lam[j] = trial[j];
     }
     primal(n, m, R, d, h, ub, lam, s, x, free_, g);
-    double gmax = 0.0, moments = dmax;
-    for (int j = 0; j < n; ++j) {
-        double row = fabs(d[j]);
-        for (int i = 0; i < m; ++i) row += fabs(R[j * m + i]) * x[i];
-        moments = fmax(moments, row);
-        gmax = fmax(gmax, fabs(g[j]));
-    }
+    double tol, gmax = residual_and_tolerance(n, m, R, d, x, g, dmax, &tol);
     *residual = gmax;
-    if (status == FL_SOLVED && !(gmax <= 1e-9 * fmax(1.0, moments / 1e3))) status = FL_CHECK_FAILED;
+    if (status == FL_SOLVED && !(gmax <= tol)) status = FL_CHECK_FAILED;
     if (status != FL_SOLVED && !feasible(n, m, R, d, ub)) status = FL_INFEASIBLE;
     return status;
 }
@@ -441,10 +443,10 @@ static void eval_one(const double *q, const double *p, fl_work *wk, double *out)
     posture_map(arg, res, wk->iw, wk->w, 0);
 }
 
-/* Posture outputs of N samples (rows of out, n_out each); q_stride / p_stride 0 broadcast. */
-int fl_eval_batch(int N, int nthreads, const int *lay, const double *q, long q_stride,
-                  const double *p, long p_stride, double *out) {
-    int n_out = lay[L_NOUT];
+/* Run fn(k, work, ctx) for k = 0..N-1 on nthreads threads, each with its own work arrays. */
+typedef void (*fl_sample_fn)(int k, fl_work *wk, const void *ctx);
+
+static int for_samples(int N, int nthreads, int n_out, fl_sample_fn fn, const void *ctx) {
     int failed = 0;
 #pragma omp parallel num_threads(nthreads) reduction(| : failed)
     {
@@ -453,12 +455,89 @@ int fl_eval_batch(int N, int nthreads, const int *lay, const double *q, long q_s
             failed = 1;
         } else {
 #pragma omp for schedule(static)
-            for (int k = 0; k < N; ++k)
-                eval_one(q + k * q_stride, p + k * p_stride, &wk, out + (long)k * n_out);
+            for (int k = 0; k < N; ++k) fn(k, &wk, ctx);
         }
         work_free(&wk);
     }
     return failed;
+}
+
+typedef struct {
+    const int *lay;
+    const double *q, *p;
+    long q_stride, p_stride;
+    double *out;
+} eval_ctx;
+
+static void eval_sample(int k, fl_work *wk, const void *vctx) {
+    const eval_ctx *c = (const eval_ctx *)vctx;
+    eval_one(c->q + k * c->q_stride, c->p + k * c->p_stride, wk, c->out + (long)k * c->lay[L_NOUT]);
+}
+
+/* Posture outputs of N samples (rows of out, n_out each); q_stride / p_stride 0 broadcast. */
+int fl_eval_batch(int N, int nthreads, const int *lay, const double *q, long q_stride,
+                  const double *p, long p_stride, double *out) {
+    eval_ctx c = {lay, q, p, q_stride, p_stride, out};
+    return for_samples(N, nthreads, lay[L_NOUT], eval_sample, &c);
+}
+
+typedef struct {
+    const int *lay;
+    const double *q, *qlo, *qhi, *p, *load, *h, *ub;
+    long q_stride, p_stride, load_stride, h_stride, ub_stride;
+    int check_range;
+    double *forces, *residual, *rforce, *rmoment, *lam_out;
+    int *status, *iters;
+} solve_ctx;
+
+static void solve_sample(int k, fl_work *wk, const void *vctx) {
+    const solve_ctx *c = (const solve_ctx *)vctx;
+    const int *lay = c->lay;
+    int n = lay[L_NDOF], m = lay[L_M];
+    const double *qk = c->q + k * c->q_stride, *pk = c->p + k * c->p_stride;
+    const double *hk = c->h + k * c->h_stride, *uk = c->ub + k * c->ub_stride;
+    double lk = c->load[k * c->load_stride];
+    double *xk = c->forces + (long)k * m, *lamk = c->lam_out + (long)k * n;
+    double *rf = c->rforce + (long)k * 9, *rm = c->rmoment + (long)k * 9;
+    int st = FL_SOLVED;
+    for (int i = 0; i < m; ++i) xk[i] = 0.0;
+    for (int j = 0; j < 9; ++j) rf[j] = rm[j] = NAN;
+    c->residual[k] = NAN;
+    c->iters[k] = 0;
+    for (int j = 0; j < 5; ++j) {
+        if (!isfinite(qk[j])) st = FL_NOT_FINITE;
+        else if (c->check_range && (qk[j] < c->qlo[j] - 1e-12 || qk[j] > c->qhi[j] + 1e-12))
+            st = FL_OUT_OF_RANGE;
+    }
+    if (!isfinite(lk) || lk < 0.0) st = FL_NOT_FINITE;
+    if (st == FL_SOLVED) {
+        double *o = wk->out;
+        eval_one(qk, pk, wk, o);
+        for (int b = 0; b < lay[L_NBLOCKS]; ++b)
+            if (!(o[lay[L_MARGIN] + b] > 0.0)) st = FL_BAD_GEOMETRY;
+        if (st == FL_SOLVED) {
+            double R[FL_NMAX * FL_MMAX], d[FL_NMAX];
+            for (int j = 0; j < n; ++j) {
+                d[j] = -o[lay[L_TAU] + j] * lk * 1e3;
+                for (int i = 0; i < m; ++i) R[j * m + i] = o[lay[L_ARM] + j * m + i] * 1e3;
+            }
+            st = fl_qp(n, m, R, d, hk, uk, xk, lamk, &c->iters[k], &c->residual[k]);
+            if (st != FL_SOLVED)
+                for (int i = 0; i < m; ++i) xk[i] = 0.0; /* no forces without a solution */
+            if (st == FL_SOLVED) {
+                for (int r = 0; r < 9; ++r) {
+                    double f = o[lay[L_FLOAD] + r] * lk, mo = o[lay[L_MLOAD] + r] * lk;
+                    for (int i = 0; i < m; ++i) {
+                        f += o[lay[L_FMAP] + i * 9 + r] * xk[i];
+                        mo += o[lay[L_MMAP] + i * 9 + r] * xk[i];
+                    }
+                    rf[r] = f;
+                    rm[r] = mo * 1e3;
+                }
+            }
+        }
+    }
+    c->status[k] = st;
 }
 
 /* Solve N postures: evaluate, check, build the QP in mm, N, N.mm, solve, apply the reaction
@@ -471,64 +550,9 @@ int fl_solve_batch(int N, int nthreads, const int *lay, const double *q, long q_
                    long h_stride, const double *ub, long ub_stride, double *forces, int *status,
                    double *residual, double *rforce, double *rmoment, double *lam_out,
                    int *iters) {
-    int n = lay[L_NDOF], m = lay[L_M], n_out = lay[L_NOUT];
-    int failed = 0;
-#pragma omp parallel num_threads(nthreads) reduction(| : failed)
-    {
-        fl_work wk;
-        if (work_alloc(&wk, n_out) != 0) {
-            failed = 1;
-        } else {
-#pragma omp for schedule(static)
-            for (int k = 0; k < N; ++k) {
-                const double *qk = q + k * q_stride, *pk = p + k * p_stride;
-                const double *hk = h + k * h_stride, *uk = ub + k * ub_stride;
-                double lk = load[k * load_stride];
-                double *xk = forces + (long)k * m, *lamk = lam_out + (long)k * n;
-                double *rf = rforce + (long)k * 9, *rm = rmoment + (long)k * 9;
-                int st = FL_SOLVED;
-                for (int i = 0; i < m; ++i) xk[i] = 0.0;
-                for (int j = 0; j < 9; ++j) rf[j] = rm[j] = NAN;
-                residual[k] = NAN;
-                iters[k] = 0;
-                for (int j = 0; j < 5; ++j) {
-                    if (!isfinite(qk[j])) st = FL_NOT_FINITE;
-                    else if (check_range && (qk[j] < qlo[j] - 1e-12 || qk[j] > qhi[j] + 1e-12))
-                        st = FL_OUT_OF_RANGE;
-                }
-                if (!isfinite(lk) || lk < 0.0) st = FL_NOT_FINITE;
-                if (st == FL_SOLVED) {
-                    double *o = wk.out;
-                    eval_one(qk, pk, &wk, o);
-                    for (int b = 0; b < lay[L_NBLOCKS]; ++b)
-                        if (!(o[lay[L_MARGIN] + b] > 0.0)) st = FL_BAD_GEOMETRY;
-                    if (st == FL_SOLVED) {
-                        double R[FL_NMAX * FL_MMAX], d[FL_NMAX];
-                        for (int j = 0; j < n; ++j) {
-                            d[j] = -o[lay[L_TAU] + j] * lk * 1e3;
-                            for (int i = 0; i < m; ++i) R[j * m + i] = o[lay[L_ARM] + j * m + i] * 1e3;
-                        }
-                        st = fl_qp(n, m, R, d, hk, uk, xk, lamk, &iters[k], &residual[k]);
-                        if (st != FL_SOLVED)
-                            for (int i = 0; i < m; ++i) xk[i] = 0.0; /* no forces without a solution */
-                        if (st == FL_SOLVED) {
-                            for (int r = 0; r < 9; ++r) {
-                                double f = o[lay[L_FLOAD] + r] * lk, mo = o[lay[L_MLOAD] + r] * lk;
-                                for (int i = 0; i < m; ++i) {
-                                    f += o[lay[L_FMAP] + i * 9 + r] * xk[i];
-                                    mo += o[lay[L_MMAP] + i * 9 + r] * xk[i];
-                                }
-                                rf[r] = f;
-                                rm[r] = mo * 1e3;
-                            }
-                        }
-                    }
-                }
-                status[k] = st;
-            }
-        }
-        work_free(&wk);
-    }
-    return failed;
+    solve_ctx c = {lay, q, qlo, qhi, p, load, h, ub, q_stride, p_stride, load_stride,
+                   h_stride, ub_stride, check_range, forces, residual, rforce, rmoment,
+                   lam_out, status, iters};
+    return for_samples(N, nthreads, lay[L_NOUT], solve_sample, &c);
 }
 #endif /* FL_QP_ONLY */
