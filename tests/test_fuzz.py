@@ -46,6 +46,19 @@ VALUES = {
     "--model": ["hollister-ruhm", "spherical-cmc", *HOSTILE],
     "--mp-order": ["fe_proximal", "aa_proximal", *HOSTILE],
     "--pcsa-set": ["jacobson-lieber", "ruhm", *HOSTILE],
+    "--samples": ["60", "1", "0", "-5", "abc", "1e3"],
+    "--seed": ["0", "7", "-1", "x"],
+    "--vary": [
+        "none",
+        "axes=2mm/5deg",
+        "pcsa=20%,angles=0",
+        "points=1mm",
+        "load=5deg",
+        "bogus=1",
+        "axes=2cm",
+        "pcsa=-1%",
+        *HOSTILE,
+    ],  # fmt: skip
 }
 COMMANDS = {
     "solve": (["key-pinch", "tip-pinch", "wide-grasp", *HOSTILE], ["--json", "--csv", None]),
@@ -54,6 +67,7 @@ COMMANDS = {
     "moment-arms": (["key-pinch", None, *HOSTILE], ["--json", None]),
     "postures": ([None], [None]),
     "muscles": ([None], [None]),
+    "sensitivity": (["key-pinch", "tip-pinch", *HOSTILE], ["--json", None]),
 }
 
 
@@ -72,9 +86,14 @@ def command_lines(draw):
         "moment-arms": {k: VALUES[k] for k in ("--angles", "--model", "--mp-order", "--pcsa-set")},
         "postures": {k: VALUES[k] for k in ("--model", "--mp-order")},
         "muscles": {k: VALUES[k] for k in ("--pcsa-set",)},
+        "sensitivity": {
+            k: VALUES[k] for k in ("--seed", "--vary", "--load", "--palsy", "--without")
+        },
     }[cmd]
     for opt in draw(st.lists(st.sampled_from(sorted(allowed)), max_size=3, unique=True)):
         argv += [opt, draw(st.sampled_from(allowed[opt]))]
+    if cmd == "sensitivity":  # a small budget keeps every case fast
+        argv += ["--samples", draw(st.sampled_from(VALUES["--samples"]))]
     fmt = draw(st.sampled_from(formats))
     if fmt:
         argv.append(fmt)
