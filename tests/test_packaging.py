@@ -39,7 +39,11 @@ def test_wheel_contains_data_and_finds_it(tmp_path):
         for f in files:
             assert f"fivelink/_data/{kind}/{f}.toml" in names
     # the kernel compiles from its shipped C source; the sensitivity spreads are data
-    for f in ("fivelink/kernel/fl_kernel.c", "fivelink/data/spreads.toml", "fivelink/data/paper.toml"):
+    for f in (
+        "fivelink/kernel/fl_kernel.c",
+        "fivelink/data/spreads.toml",
+        "fivelink/data/paper.toml",
+    ):
         assert f in names, f
     target = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(target)

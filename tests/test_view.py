@@ -163,3 +163,51 @@ def test_live_viewer_prints_its_url():
     )
     assert proc.returncode == 0, proc.stderr
     assert "meshcat: http://127.0.0.1:" in proc.stdout and "1 mm =" in proc.stdout
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses (hex, /proc/net/tcp{,6} notation) listening on ``port``."""
+    out = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            addr, hexport = local.rsplit(":", 1)
+            if state == "0A" and int(hexport, 16) == port:  # 0A = LISTEN
+                out.add(addr)
+    return out
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs /proc/net/tcp")
+def test_live_viewer_listens_on_loopback_only_and_ends_on_sigterm():
+    import re
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fivelink", "view", "key-pinch", "--seconds", "60", "--no-browser"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        port = None
+        deadline = time.time() + 60
+        while port is None and time.time() < deadline:
+            line = proc.stdout.readline()
+            m = re.search(r"meshcat: http://127\.0\.0\.1:(\d+)/", line)
+            if m:
+                port = int(m.group(1))
+        assert port is not None, proc.stderr.read()
+        addrs = _listening(port)
+        assert addrs == {"0100007F"}, addrs  # 127.0.0.1 only, neither 0.0.0.0 nor [::]
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=20)
+        time.sleep(1.0)
+        assert _listening(port) == set()  # the meshcat server went with it
+    finally:
+        if proc.poll() is None:
+            proc.kill()

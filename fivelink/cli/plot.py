@@ -46,7 +46,9 @@ def cmd_plot(args) -> int:
 
 def register(sub) -> None:
     """Add ``plot`` to the subparsers ``sub``."""
-    p = sub.add_parser("plot", help="figures: moment-arms | forces | sensitivity (PNG, SVG or PDF by extension)")
+    p = sub.add_parser(
+        "plot", help="figures: moment-arms | forces | sensitivity (PNG, SVG or PDF by extension)"
+    )
     plot_sub = p.add_subparsers(dest="what", required=True, parser_class=Parser)
     pa = plot_sub.add_parser(
         "moment-arms", help="moment arm [mm] of each muscle against each hinge angle [deg]"

@@ -44,8 +44,13 @@ def cmd_view(args) -> int:
 
             print(f"wrote {screenshot(html_path, args.png)}")
         return 0
-    vis = viz.show(scene)
-    print(f"meshcat: {vis.url()}   ({scales})")
+    vis = viz.show(scene, host=args.host)
+    shared = (
+        ""
+        if args.host == "127.0.0.1"
+        else f"; shared on {args.host}: anyone who reaches it sees the scene"
+    )
+    print(f"meshcat: {vis.url()}   ({scales}{shared})")
     if not args.no_browser:
         import webbrowser
 
@@ -82,5 +87,10 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--seconds", type=float, default=None, help="serve the live viewer this long, then exit"
+    )
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address the live viewer listens on (0.0.0.0 shares it with the network)",
     )
     p.set_defaults(func=cmd_view)

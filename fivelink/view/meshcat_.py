@@ -185,10 +185,16 @@ def write_html(scene: Scene, path) -> FsPath:
     return path
 
 
-def show(scene: Scene, vis=None):
-    """Draw the scene in a live meshcat viewer (started if ``vis`` is None); returns it."""
+def show(scene: Scene, vis=None, host: str = "127.0.0.1"):
+    """Draw the scene in a live meshcat viewer; returns it. Without ``vis`` a server is
+    started that listens on ``host`` only (loopback by default: others on the network do
+    not see the scene) and ends with this process."""
     meshcat, *_ = _meshcat()
-    vis = vis if vis is not None else meshcat.Visualizer()
+    if vis is None:
+        from .server import start
+
+        _proc, zmq_url, _web = start(host)
+        vis = meshcat.Visualizer(zmq_url=zmq_url)
     vis["fivelink"].delete()
     for cmd in scene_commands(scene):
         vis.window.send(cmd)
