@@ -202,7 +202,7 @@ def posture_solver(
     sigma_max: float | None = None,
     without: Sequence[str] = (),
     pcsa_scale: Mapping[str, float] | None = None,
-    criterion: str | Criterion = "stress2",
+    criterion: str | Criterion = "squared-stress",
     geometry: np.ndarray | None = None,
     pcsa: np.ndarray | None = None,
     allow_out_of_range: bool = False,
@@ -217,6 +217,11 @@ def posture_solver(
     if pcsa_set not in PCSA_SETS:
         raise UnknownName("PCSA set", pcsa_set, PCSA_SETS)
     crit = get_criterion(criterion)
+    if not crit.quadratic:
+        raise InvalidValue(
+            f"the batch kernel solves quadratic criteria (squared-stress, squared-force); "
+            f"'{crit.name}' goes through fivelink.solve one posture at a time"
+        )
     m = len(paths.names)
     for name in (*without, *(pcsa_scale or {})):
         if name not in paths.names:

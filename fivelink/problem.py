@@ -153,7 +153,7 @@ def build_problem(
     without: Sequence[str] = (),
     pcsa_scale: Mapping[str, float] | None = None,
     allow_out_of_range: bool = False,
-    criterion: str | Criterion = "stress2",
+    criterion: str | Criterion = "squared-stress",
     provenance: Mapping[str, object] | None = None,
 ) -> StressProblem:
     """Build the stress-minimization problem at a posture.

@@ -94,7 +94,11 @@ class Solution:
     def kkt_residuals(self) -> dict[str, float]:
         """Stationarity, dual feasibility, complementarity and bound violations (scaled)."""
         sc = self.problem.scaled()
-        grad = 2.0 * sc.h * self.forces
+        crit = self.problem.criterion
+        if hasattr(crit, "gradient"):  # a non-quadratic criterion: its own gradient
+            grad = crit.gradient(self.forces, self.problem.pcsa / CM2)
+        else:
+            grad = 2.0 * sc.h * self.forces
         stationarity = grad - sc.R.T @ self.lam - self.mu + self.nu
         finite = np.isfinite(sc.ub)
         ub = np.where(finite, sc.ub, np.inf)
@@ -111,8 +115,9 @@ class Solution:
             "upper_bound": float(max(0.0, float(np.max(self.forces - ub)))),
         }
 
-    def check(self) -> None:
-        """Raise :class:`SolverFailed` unless equilibrium, bounds and KKT all hold."""
+    def check(self, kkt_tol: float = KKT_TOL) -> None:
+        """Raise :class:`SolverFailed` unless equilibrium, bounds and KKT all hold (relative
+        KKT tolerance ``kkt_tol``; looser only for an iterative non-quadratic solve)."""
         res = np.abs(self.residual())
         sc = self.problem.scaled()
         # the tolerance grows with the size of the moments summed (round-off), above 1000 N·mm
@@ -127,7 +132,7 @@ class Solution:
                 self.problem,
             )
         for name, value in self.kkt_residuals().items():
-            limit = 0.0 if name in ("lower_bound", "upper_bound") else KKT_TOL
+            limit = 0.0 if name in ("lower_bound", "upper_bound") else kkt_tol
             if value > limit:
                 raise SolverFailed(
                     self.solver, f"KKT check '{name}' = {value:.3g} (limit {limit:g})", self.problem

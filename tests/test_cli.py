@@ -242,21 +242,23 @@ def test_solve_json_and_csv_carry_provenance(capsys):
     assert prov["model"] == "hollister-ruhm" and prov["model_file"].endswith("hollister-ruhm.toml")
     assert prov["pcsa_set"] == "ruhm" and prov["load_N"] == 7.0 and prov["scenario"] == "intact"
     assert prov["posture_file"].endswith("key-pinch.toml") and len(prov["tendon_files"]) == 9
-    code, out, _ = run(capsys, "solve", "key-pinch", "--csv", "--criterion", "force2")
+    code, out, _ = run(capsys, "solve", "key-pinch", "--csv", "--criterion", "squared-force")
     lines = [r.split(",") for r in out.splitlines()]
     prov_rows = {r[1]: r[3] for r in lines if r[0] == "provenance"}
-    assert PROVENANCE_KEYS <= set(prov_rows) and prov_rows["criterion"] == "force2"
+    assert PROVENANCE_KEYS <= set(prov_rows) and prov_rows["criterion"] == "squared-force"
 
 
 def test_criterion_changes_the_answer_and_is_reported(capsys):
     _, out2, _ = run(capsys, "solve", "key-pinch", "--json")
-    _, outf, _ = run(capsys, "solve", "key-pinch", "--json", "--criterion", "force2")
+    _, outf, _ = run(
+        capsys, "solve", "key-pinch", "--json", "--criterion", "force2"
+    )  # the old name
     a, b = json.loads(out2), json.loads(outf)
-    assert a["criterion"] == "stress2" and b["criterion"] == "force2"
+    assert a["criterion"] == "squared-stress" and b["criterion"] == "squared-force"
     fa = [m["force_N"] for m in a["muscles"].values()]
     fb = [m["force_N"] for m in b["muscles"].values()]
     assert max(abs(x - y) for x, y in zip(fa, fb, strict=True)) > 1.0
     # squared force: the objective is the sum of squared forces
     assert b["objective"]["value"] == pytest.approx(sum(f * f for f in fb), rel=1e-12)
     code, _, err = run(capsys, "solve", "key-pinch", "--criterion", "cubic")
-    assert code == 1 and "invalid choice: 'cubic'" in err and "stress2" in err
+    assert code == 1 and "Unknown criterion 'cubic'" in err and "min-max-stress" in err

@@ -36,7 +36,14 @@ HOSTILE = ["", " ", "nan", "inf", "-inf", "-1", "0", "1e308", "1e-308", "ünïco
 VALUES = {
     "--load": ["10", "0", "250", *HOSTILE],
     "--solver": ["exact", "osqp", "clarabel", "ipopt", *HOSTILE],
-    "--criterion": ["stress2", "force2", *HOSTILE],
+    "--criterion": [
+        "squared-stress",
+        "cubed-stress",
+        "min-max-stress",
+        "power:2.5",
+        "power:0",
+        *HOSTILE,
+    ],
     "--sigma-max": ["35.4", "1", *HOSTILE],
     "--without": ["FPL", "FPL,APB", "FPL,FPB,EPL,EPB,OPP,ADP,APL,APB,FDI", *HOSTILE],
     "--palsy": ["low-median", "ulnar", "radial", *HOSTILE],

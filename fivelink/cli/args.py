@@ -174,13 +174,7 @@ def add_solve_options(p: argparse.ArgumentParser) -> None:
         help="optimization backend: "
         + "; ".join(f"{n} = {b.description}" for n, b in BACKENDS.items()),
     )
-    p.add_argument(
-        "--criterion",
-        choices=tuple(CRITERIA),
-        default=DEFAULT_CRITERION,
-        help="what the muscle forces minimize: "
-        + "; ".join(f"{n} = {c.description}" for n, c in CRITERIA.items()),
-    )
+    add_criterion_option(p)
     p.add_argument(
         "--sigma-max", type=float, default=None, help="optional maximum muscle stress [N/cm^2]"
     )
@@ -210,6 +204,27 @@ def sorted_postures(args, skeleton, names=None):
     if set(names) <= set(PAPER_ORDER):
         postures.sort(key=lambda p: PAPER_ORDER.index(p.name))
     return postures
+
+
+def criterion_name(text: str) -> str:
+    """--criterion: a name of ``CRITERIA`` or power:P (checked here, one error line)."""
+    from ..criteria import get_criterion
+
+    return get_criterion(text).name
+
+
+def add_criterion_option(p: argparse.ArgumentParser, quadratic_only: bool = False) -> None:
+    """--criterion NAME (or power:P unless ``quadratic_only``)."""
+    names = [n for n, c in CRITERIA.items() if c.quadratic or not quadratic_only]
+    p.add_argument(
+        "--criterion",
+        type=criterion_name,
+        default=DEFAULT_CRITERION,
+        metavar="NAME",
+        help="what the muscle forces minimize: "
+        + "; ".join(f"{n} = {CRITERIA[n].description}" for n in names)
+        + ("" if quadratic_only else "; power:P = sum of stress^P"),
+    )
 
 
 def scenarios_of(args, tendons):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 
 from .. import io
-from ..criteria import CRITERIA, DEFAULT_CRITERION
 from ..exceptions import InvalidValue
 from .args import (
+    add_criterion_option,
     add_data_options,
     add_posture_options,
     check_output_path,
@@ -81,7 +81,7 @@ def register(sub) -> None:
         help="override spreads: none, or axes=2mm/5deg,points=1mm,pcsa=20%%,angles=10deg,load=5deg",
     )
     p.add_argument("--load", default="10", help="load magnitude [N]")
-    p.add_argument("--criterion", choices=tuple(CRITERIA), default=DEFAULT_CRITERION)
+    add_criterion_option(p, quadratic_only=True)
     p.add_argument("--without", default=None, help="paralysed muscles: FPL,APB")
     p.add_argument("--palsy", default=None, help="nerve-palsy preset: low-median, ulnar, radial")
     p.add_argument(

@@ -112,7 +112,7 @@ def run_sensitivity(
     seed: int = 0,
     load_n: float = 10.0,
     pcsa_set: str = "jacobson-lieber",
-    criterion: str = "stress2",
+    criterion: str = "squared-stress",
     without: Sequence[Sequence[str]] | None = None,
     pcsa_scale: Sequence[dict] | None = None,
     progress: bool | None = None,
