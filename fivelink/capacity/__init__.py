@@ -1,0 +1,21 @@
+"""What the thumb can do: strength in a posture's load direction (``strength``) and the
+feasible force set of its tip (``forceset``), under a maximal muscle stress."""
+
+from __future__ import annotations
+
+from .forceset import DIRECTIONS, ForceSet, force_set, section, support, tip_space
+from .strength import DEFAULT_SIGMA_MAX, Norm, Strength, load_norms, max_load
+
+__all__ = [
+    "DEFAULT_SIGMA_MAX",
+    "DIRECTIONS",
+    "ForceSet",
+    "Norm",
+    "Strength",
+    "force_set",
+    "load_norms",
+    "max_load",
+    "section",
+    "support",
+    "tip_space",
+]
