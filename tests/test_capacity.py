@@ -96,3 +96,26 @@ def test_cli_json_keys(capsys, tmp_path):
     assert {"vertices_N", "volume_N3", "max_N", "strongest_direction"} <= set(doc)
     assert set(doc["max_N"]) == {"volar", "dorsal", "proximal", "distal", "radial", "ulnar"}
     assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_muscle_tip_forces_and_the_polytope_in_the_scene(paths, task_postures, key_space):
+    from fivelink.capacity import muscle_tip_forces
+    from fivelink.view.meshcat_ import scene_commands
+    from fivelink.view.scene import Mesh, with_force_set
+
+    tips = {t.muscle: t for t in muscle_tip_forces(key_space)}
+    assert set(tips) == set(paths.names)
+    for i, name in enumerate(key_space.muscles):  # least squares: the residual is orthogonal to T
+        t = tips[name]
+        resid = key_space.R[:, i] + key_space.T @ t.force_per_n
+        assert np.abs(key_space.T.T @ resid).max() <= 1e-9 * max(
+            1.0, np.abs(key_space.R[:, i]).max()
+        )
+    outcome = fl.run_posture(paths, task_postures["key-pinch"])
+    fs = force_set(key_space, n_dirs=60)
+    scene = with_force_set(
+        fl.build_scene(outcome), fs.vertices, outcome.solved().problem.applied.point
+    )
+    item = scene.items["fivelink/force_set"]
+    assert isinstance(item, Mesh) and len(item.faces) >= 8
+    assert any(c.lower().get("path", "").endswith("/force_set") for c in scene_commands(scene))

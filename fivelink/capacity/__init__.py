@@ -3,18 +3,29 @@ feasible force set of its tip (``forceset``), under a maximal muscle stress."""
 
 from __future__ import annotations
 
-from .forceset import DIRECTIONS, ForceSet, force_set, section, support, tip_space
+from .forceset import (
+    DIRECTIONS,
+    ForceSet,
+    MuscleTipForce,
+    force_set,
+    muscle_tip_forces,
+    section,
+    support,
+    tip_space,
+)
 from .strength import DEFAULT_SIGMA_MAX, Norm, Strength, load_norms, max_load
 
 __all__ = [
     "DEFAULT_SIGMA_MAX",
     "DIRECTIONS",
     "ForceSet",
+    "MuscleTipForce",
     "Norm",
     "Strength",
     "force_set",
     "load_norms",
     "max_load",
+    "muscle_tip_forces",
     "section",
     "support",
     "tip_space",

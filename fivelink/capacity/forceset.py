@@ -148,3 +148,33 @@ def section(space: TipForceSpace, normal: np.ndarray, n: int = 180) -> np.ndarra
     return np.array(
         [support(space, np.cos(t) * e1 + np.sin(t) * e2, plane=normal)[1] for t in angles]
     )
+
+
+@dataclass(frozen=True)
+class MuscleTipForce:
+    """The tip force one muscle alone produces per newton of tension with the tip held:
+    F = argmin |R_i + T F| (the holder takes the moments no tip force balances)."""
+
+    muscle: str
+    force_per_n: np.ndarray  # (3,) [N/N], trapezium frame
+    magnitude: float  # [N/N]
+    direction: np.ndarray  # unit (3,)
+    residual_nmm: float  # |R_i + T F| [N·mm/N]: the moment the holder supplies
+
+
+def muscle_tip_forces(space: TipForceSpace) -> list[MuscleTipForce]:
+    """Per muscle, its tip force vector per unit tension (least squares in the hinge moments)."""
+    out = []
+    for i, name in enumerate(space.muscles):
+        F, *_ = np.linalg.lstsq(space.T, -space.R[:, i], rcond=None)  # noqa: N806
+        mag = float(np.linalg.norm(F))
+        out.append(
+            MuscleTipForce(
+                name,
+                F,
+                mag,
+                F / mag if mag > 0 else F,
+                float(np.linalg.norm(space.R[:, i] + space.T @ F)),
+            )
+        )
+    return out

@@ -74,13 +74,14 @@ def cmd_strength(args) -> int:
 
 
 def cmd_force_set(args) -> int:
-    from ..capacity import force_set, section, tip_space
+    from ..capacity import force_set, muscle_tip_forces, section, tip_space
 
     if args.output:
         check_output_path(args.output, FIGURE_SUFFIXES, "-o")
     paths, posture, sigma = _setup(args)
     space = tip_space(paths, posture, sigma, args.pcsa_set)
     fs = force_set(space, n_dirs=args.directions)
+    tips = muscle_tip_forces(space)
     doc = {
         "posture": posture.name,
         "sigma_max_N_per_cm2": sigma,
@@ -93,6 +94,14 @@ def cmd_force_set(args) -> int:
         "strongest_N": fs.strongest_n,
         "directions": fs.directions,
         "converged": fs.converged,
+        "muscle_tip_force_per_N": {
+            t.muscle: {
+                "force": t.force_per_n.tolist(),
+                "magnitude": t.magnitude,
+                "held_moment_Nmm": t.residual_nmm,
+            }
+            for t in tips
+        },
     }
     if args.json:
         print(json.dumps(doc, indent=2))
@@ -118,6 +127,17 @@ def cmd_force_set(args) -> int:
         print(
             f"strongest: {fs.strongest_n:.1f} N toward ({d[0]:+.2f}, {d[1]:+.2f}, {d[2]:+.2f}) (trapezium frame)"
         )
+        print("\ntip force of each muscle alone per N of tension, tip held (trapezium frame):")
+        heads = [
+            "muscle",
+            "|F| [N/N]",
+            "dir x volar",
+            "dir y prox",
+            "dir z radial",
+            "held moment [N·mm/N]",
+        ]
+        rows = [[t.muscle, t.magnitude, *t.direction, t.residual_nmm] for t in tips]
+        print(format_table(heads, rows, floatfmt=".3f"))
     if args.output:
         from ..report.plots import pyplot
 

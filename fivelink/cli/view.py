@@ -25,7 +25,15 @@ def cmd_view(args) -> int:
     if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds >= 0):
         raise InvalidValue(f"--seconds must be a finite, non-negative number, got {args.seconds}")
     study, posture, _load = one_posture(args, "view")
-    scene = build_scene(study.of(-1)[posture.name].raise_for_status())
+    outcome = study.of(-1)[posture.name].raise_for_status()
+    scene = build_scene(outcome)
+    if args.force_set:
+        from ..capacity import DEFAULT_SIGMA_MAX, force_set, tip_space
+        from ..view.scene import with_force_set
+
+        sigma = DEFAULT_SIGMA_MAX if args.sigma_max is None else args.sigma_max
+        fs = force_set(tip_space(outcome.paths, posture, sigma, args.pcsa_set), n_dirs=150)
+        scene = with_force_set(scene, fs.vertices, outcome.solved().problem.applied.point)
 
     scales = (
         f"force arrows 1 mm = {scene.force_scale_n_per_mm:g} N, moment arrows 1 mm = "
@@ -87,6 +95,11 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--seconds", type=float, default=None, help="serve the live viewer this long, then exit"
+    )
+    p.add_argument(
+        "--force-set",
+        action="store_true",
+        help="draw the feasible tip force set (stress cap --sigma-max, default 35.4 N/cm^2)",
     )
     p.add_argument(
         "--host",

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..study import Outcome
 from .arrows import rotation_y_to
-from .scene import ArrowItem, Ball, Polyline, Scene, Segment, build_scene
+from .scene import ArrowItem, Ball, Mesh, Polyline, Scene, Segment, build_scene
 
 #: The scene is drawn 10x enlarged (meshcat's default camera frames about a metre).
 DISPLAY_SCALE = 10.0
@@ -99,6 +99,9 @@ def scene_commands(scene: Scene) -> list:
             )
             geom = mg.PointsGeometry(np.asarray(item.points, dtype=np.float32).T)
             cmds.append(mc.SetObject(mg.Line(geom, mat), path=path(name)))
+        elif isinstance(item, Mesh):
+            geom = mg.TriangularMeshGeometry(np.asarray(item.vertices), np.asarray(item.faces))
+            mesh(name, geom, item.colour, item.opacity)
         elif isinstance(item, ArrowItem):
             a = item.arrow
             mesh(

@@ -78,6 +78,16 @@ class Polyline:
 
 
 @dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh: vertices (n, 3) [m] and faces (k, 3) (vertex indices)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    colour: int
+    opacity: float = 1.0
+
+
+@dataclass(frozen=True)
 class ArrowItem:
     arrow: Arrow
     colour: int
@@ -129,6 +139,27 @@ def _force_colour(fraction: float) -> int:
     f = min(max(fraction, 0.0), 1.0)
     r, g, b = 255, int(round(220 * (1 - f))), 0
     return (r << 16) | (g << 8) | b
+
+
+FORCE_SET_COLOUR = 0x2070FF  #: the feasible tip force set
+
+
+def with_force_set(scene: Scene, vertices_n: np.ndarray, at: np.ndarray) -> Scene:
+    """The scene with the feasible tip force set drawn as a polytope at the load point ``at``
+    [m], on the scene's reaction-force scale (1 mm = ``force_scale_n_per_mm`` N)."""
+    import dataclasses
+
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(vertices_n)
+    pts = at + vertices_n * (MM / scene.force_scale_n_per_mm)
+    items = dict(scene.items)
+    items["fivelink/force_set"] = Mesh(pts, hull.simplices, FORCE_SET_COLOUR, 0.35)
+    legend = (
+        *scene.legend,
+        (f"feasible tip forces (1 mm = {scene.force_scale_n_per_mm:g} N)", FORCE_SET_COLOUR),
+    )
+    return dataclasses.replace(scene, items=items, legend=legend)
 
 
 def build_scene(result: Outcome) -> Scene:
