@@ -115,3 +115,30 @@ def max_load(
         if f >= c * (1 - 1e-6)
     )
     return Strength(posture.name, sigma_max, s, capped, out)
+
+
+def strength_table(
+    paths: PathModel, postures: dict[str, Posture], sigma_max: float = DEFAULT_SIGMA_MAX
+) -> str:
+    """The model's strength against the normative pinch strengths of the same tasks (text)."""
+    from ..report.tables import format_table
+
+    norms = load_norms()
+    rows = []
+    for task in dict.fromkeys(n.task for n in norms):
+        if task not in postures:
+            continue
+        st = max_load(paths, postures[task], sigma_max=sigma_max)
+        for n in (x for x in norms if x.task == task):
+            rows.append([task, n.test, n.sex, n.mean_n, st.strength_n, st.strength_n / n.mean_n])
+    head = (
+        f"Strength (muscle stress <= {sigma_max:g} N/cm^2) against normative pinch strength "
+        f"({norms[0].source}); measured, not tuned to:"
+    )
+    return (
+        head
+        + "\n"
+        + format_table(
+            ["task", "test", "sex", "norm [N]", "model [N]", "model / norm"], rows, floatfmt=".2f"
+        )
+    )

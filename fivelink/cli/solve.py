@@ -72,8 +72,14 @@ def cmd_compare(args) -> int:
     load = parse_load(args.load)
     if load <= 0:
         raise InvalidValue("compare-paper scales the paper's 10 N values: give --load > 0")
-    study = run_study(args, skeleton, sorted_postures(args, skeleton), load)
+    postures = sorted_postures(args, skeleton)
+    study = run_study(args, skeleton, postures, load)
     print(format_comparison(compare_paper(study.of(-1), load)))
+    from ..capacity.strength import strength_table
+
+    print(
+        "\n" + strength_table(study.of(-1)[postures[0].name].paths, {p.name: p for p in postures})
+    )
     return 0
 
 
