@@ -16,16 +16,10 @@ from ..exceptions import InvalidValue
 from ..paths import PathModel
 from ..problem import build_problem
 from ..spec import PCSA_SETS, Posture
+from ..whatif import DIRECTIONS as ANATOMICAL_DIRECTIONS
 
 #: Anatomical directions in the trapezium frame (+x volar, +y proximal, +z radial).
-DIRECTIONS = {
-    "volar": (1, 0, 0),
-    "dorsal": (-1, 0, 0),
-    "proximal": (0, 1, 0),
-    "distal": (0, -1, 0),
-    "radial": (0, 0, 1),
-    "ulnar": (0, 0, -1),
-}
+DIRECTIONS = ANATOMICAL_DIRECTIONS
 
 
 def sphere(n: int) -> np.ndarray:

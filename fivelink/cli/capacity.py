@@ -7,6 +7,7 @@ import json
 import numpy as np
 
 from .. import io
+from ..report.plots import save_figure
 from ..report.tables import format_table
 from .args import FIGURE_SUFFIXES, add_data_options, check_output_path, compiled_paths, skeleton_of
 
@@ -156,10 +157,7 @@ def cmd_force_set(args) -> int:
             ax.set_title(title)
             ax.set_aspect("equal")
         fig.suptitle(f"{posture.name}: tip forces muscles <= {sigma:g} N/cm^2 can balance")
-        fig.tight_layout()
-        fig.savefig(args.output, dpi=110)
-        if not args.json:
-            print(f"wrote {args.output}")
+        save_figure(fig, args.output, quiet=args.json)
     return 0
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import io
 from ..criteria import CRITERIA
+from ..report.plots import save_figure
 from ..report.tables import format_table
 from ..spec import SURFACE_NAMES
 from .args import (
@@ -89,10 +90,7 @@ def cmd_compare_criteria(args) -> int:
         ax.set_ylabel("force [N]")
         ax.set_title(f"muscle forces by criterion, {posture.name}, {load:g} N load")
         ax.legend()
-        fig.tight_layout()
-        fig.savefig(args.output, dpi=110)
-        if not args.json:
-            print(f"wrote {args.output}")
+        save_figure(fig, args.output, quiet=args.json)
     return 0
 
 

@@ -29,6 +29,14 @@ def pyplot():
     return plt
 
 
+def save_figure(fig, path, quiet: bool = False) -> None:
+    """Lay out, write ``path`` and (unless ``quiet``: JSON on stdout) say so."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    if not quiet:
+        print(f"wrote {path}")
+
+
 def sweep_angle(dof: str) -> str:
     """The posture angle a DOF's panel is swept over: a hinge's own angle; for the three
     moment axes of a spherical CMC, the CMC flexion angle."""
