@@ -75,6 +75,9 @@ COMMANDS = {
     "postures": ([None], [None]),
     "muscles": ([None], [None]),
     "sensitivity": (["key-pinch", "tip-pinch", *HOSTILE], ["--json", None]),
+    "strength": (["key-pinch", "wide-grasp", *HOSTILE], ["--json", None]),
+    "force-set": (["tip-pinch", *HOSTILE], ["--json", None]),
+    "compare-criteria": (["screwdriver", *HOSTILE], ["--json", None]),
 }
 
 
@@ -96,6 +99,9 @@ def command_lines(draw):
         "sensitivity": {
             k: VALUES[k] for k in ("--seed", "--vary", "--load", "--palsy", "--without")
         },
+        "strength": {"--sigma-max": VALUES["--sigma-max"], "--pcsa-set": VALUES["--pcsa-set"]},
+        "force-set": {"--sigma-max": VALUES["--sigma-max"], "--directions": ["20", "0", "-3", "x"]},
+        "compare-criteria": {"--load": VALUES["--load"], "--model": VALUES["--model"]},
     }[cmd]
     for opt in draw(st.lists(st.sampled_from(sorted(allowed)), max_size=3, unique=True)):
         argv += [opt, draw(st.sampled_from(allowed[opt]))]

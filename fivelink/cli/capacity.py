@@ -7,6 +7,7 @@ import json
 import numpy as np
 
 from .. import io
+from ..exceptions import InvalidValue
 from ..report.plots import save_figure
 from ..report.tables import format_table
 from .args import FIGURE_SUFFIXES, add_data_options, check_output_path, compiled_paths, skeleton_of
@@ -79,6 +80,8 @@ def cmd_force_set(args) -> int:
 
     if args.output:
         check_output_path(args.output, FIGURE_SUFFIXES, "-o")
+    if not 10 <= args.directions <= 20_000:
+        raise InvalidValue(f"--directions must be between 10 and 20000, got {args.directions}")
     paths, posture, sigma = _setup(args)
     space = tip_space(paths, posture, sigma, args.pcsa_set)
     fs = force_set(space, n_dirs=args.directions)
