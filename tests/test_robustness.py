@@ -206,6 +206,9 @@ def test_a_closed_pipe_is_quiet():
             ["plot", "forces", "--posture", "key-pinch", "-o", "x.png"],
             "unrecognized arguments: --posture",
         ),
+        (["force-set", "tip-pinch", "--directions", "0"], "--directions must be between 10"),
+        (["strength", "key-pinch", "--sigma-max", "inf"], "sigma_max must be a positive number"),
+        (["compare-criteria", "key-pinch", "--criterion", "x"], "unrecognized arguments"),
     ],
 )
 def test_more_bad_inputs_are_one_line(capsys, argv, match):
