@@ -274,8 +274,9 @@ def solve_batch(
 def _fallback(eng, q, p, load_n, h, ub):
     """One sample the kernel did not solve: NNLS verdict, then a general backend, refined
     and checked. (status, forces, reaction forces, moments, residual), or None."""
-    from .activeset import refine
-    from .solvers import BACKENDS, backend_solve, closest_balance, get_backend
+    from .exceptions import SolverFailed
+    from .solvers import closest_balance, fallback_solve
+    from .tolerances import feasibility_tolerance
 
     lay = eng.layout
     out = eng.evaluate(q, p)
@@ -284,7 +285,7 @@ def _fallback(eng, q, p, load_n, h, ub):
     keep = ub > 0.0
     qp = ScaledQP(R=R[:, keep], d=d, h=h[keep], ub=ub[keep])
     _, resid = closest_balance(qp)
-    if np.max(np.abs(resid), initial=0.0) > 1e-7 * max(1.0, float(np.max(np.abs(d))) / 1e3):
+    if np.max(np.abs(resid), initial=0.0) > feasibility_tolerance(d):
         return (
             kqp.INFEASIBLE,
             np.zeros(len(h)),
@@ -292,29 +293,15 @@ def _fallback(eng, q, p, load_n, h, ub):
             np.full((3, 3), np.nan),
             np.nan,
         )
-    for name in ("osqp", "clarabel"):
-        if not BACKENDS[name].available():
-            continue
-        try:
-            with warnings.catch_warnings():  # "may be inaccurate": the checks below decide
-                warnings.simplefilter("ignore")
-                x0, _status, _t = backend_solve(qp, get_backend(name))
-        except Exception:  # noqa: BLE001 - a failing backend: try the next
-            continue
-        result = refine(qp.R, qp.d, qp.h, qp.ub, x0)
-        residual = float(np.max(np.abs(qp.R @ result.x - qp.d), initial=0.0))
-        if result.converged and residual <= 1e-9 * max(
-            1.0, float(np.max(np.abs(qp.R) @ result.x + np.abs(qp.d))) / 1e3
-        ):
-            x = np.zeros(len(h))
-            x[keep] = result.x
-            f = (
-                lay.view(out, "reaction_force_map") @ x
-                + lay.view(out, "reaction_force_load") * load_n
-            )
-            mo = (
-                lay.view(out, "reaction_moment_map") @ x
-                + lay.view(out, "reaction_moment_load") * load_n
-            )
-            return SOLVED, x, f.reshape(3, 3), mo.reshape(3, 3) * 1e3, residual
-    return None
+    try:
+        with warnings.catch_warnings():  # "may be inaccurate": fallback_solve's checks decide
+            warnings.simplefilter("ignore")
+            solved, *_ = fallback_solve(qp)
+    except SolverFailed:
+        return None
+    residual = float(np.max(np.abs(qp.R @ solved - qp.d), initial=0.0))
+    x = np.zeros(len(h))
+    x[keep] = solved
+    f = lay.view(out, "reaction_force_map") @ x + lay.view(out, "reaction_force_load") * load_n
+    mo = lay.view(out, "reaction_moment_map") @ x + lay.view(out, "reaction_moment_load") * load_n
+    return SOLVED, x, f.reshape(3, 3), mo.reshape(3, 3) * 1e3, residual

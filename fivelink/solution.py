@@ -8,13 +8,11 @@ import numpy as np
 
 from .exceptions import SolverFailed
 from .problem import StressProblem
+from .tolerances import residual_tolerance
 from .units import CM2
 
 #: A muscle carrying more than this force [N] is reported active.
 ACTIVE_N = 1e-6
-#: Largest equilibrium residual allowed per hinge [N·mm] (for sums of moments up to
-#: 1000 N·mm; proportionally more for larger ones).
-RESIDUAL_TOL_NMM = 1e-9
 #: Relative tolerance of the KKT checks.
 KKT_TOL = 1e-8
 #: A muscle stress above this [N/cm^2] is physically implausible: it exceeds the specific
@@ -120,9 +118,7 @@ class Solution:
         KKT tolerance ``kkt_tol``; looser only for an iterative non-quadratic solve)."""
         res = np.abs(self.residual())
         sc = self.problem.scaled()
-        # the tolerance grows with the size of the moments summed (round-off), above 1000 N·mm
-        moments = float(np.max(np.abs(sc.R) @ np.abs(self.forces) + np.abs(sc.d)))
-        tol = RESIDUAL_TOL_NMM * max(1.0, moments / 1e3)
+        tol = residual_tolerance(sc.R, self.forces, sc.d)
         if not np.all(np.isfinite(self.forces)):
             raise SolverFailed(self.solver, "non-finite forces", self.problem)
         if np.max(res) > tol:

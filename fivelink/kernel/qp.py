@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from ..tolerances import feasibility_tolerance, residual_tolerance
+
 (
     SOLVED,
     INFEASIBLE,
@@ -146,15 +148,7 @@ def feasible(R, d, ub) -> bool:  # noqa: N803
     for k, i in enumerate(caps):
         A[n + k, list(cols).index(i)] = 1.0
         A[n + k, len(cols) + k] = 1.0
-    dmax = float(np.max(np.abs(d), initial=0.0))
-    return nnls(A, b)[1] <= 1e-7 * max(1.0, dmax / 1e3)
-
-
-def _tolerance(R, d, x):
-    moments = max(
-        float(np.max(np.abs(d), initial=0.0)), float(np.max(np.abs(d) + np.abs(R) @ x, initial=0.0))
-    )
-    return 1e-9 * max(1.0, moments / 1e3)
+    return nnls(A, b)[1] <= feasibility_tolerance(d)
 
 
 def solve_qp(R, d, h, ub):
@@ -175,7 +169,7 @@ def solve_qp(R, d, h, ub):
     for it in range(1, MAXIT + 1):  # noqa: B007 (the count is returned)
         s, x, free, g = _primal(R, d, h, ub, lam)
         gmax = float(np.max(np.abs(g), initial=0.0))
-        tol = _tolerance(R, d, x)
+        tol = residual_tolerance(R, x, d)
         if gmax <= 1e-6 * tol or (gmax <= tol and stalls >= 3):
             status = SOLVED
             break
@@ -209,7 +203,7 @@ def solve_qp(R, d, h, ub):
         lam = trial
     s, x, free, g = _primal(R, d, h, ub, lam)
     gmax = float(np.max(np.abs(g), initial=0.0))
-    if status == SOLVED and not gmax <= _tolerance(R, d, x):
+    if status == SOLVED and not gmax <= residual_tolerance(R, x, d):
         status = CHECK_FAILED
     if status != SOLVED and not feasible(R, d, ub):
         status = INFEASIBLE

@@ -17,12 +17,11 @@ from ..activeset import refine
 from ..exceptions import InfeasibleLoad, SolverFailed
 from ..problem import ScaledQP, StressProblem
 from ..solution import Solution
+from ..tolerances import FEASIBILITY_TOL_NMM, feasibility_tolerance, residual_tolerance
 from .registry import BACKENDS, available_solvers, get_backend, other_solvers_hint
 
 #: Backends in order of preference; the first is the default.
 SOLVERS: tuple[str, ...] = tuple(BACKENDS)
-#: NNLS residual below which a load counts as balanced [N·mm], relative to max(1, |d|/1000).
-FEASIBILITY_TOL_NMM = 1e-7
 
 
 def closest_balance(qp: ScaledQP) -> tuple[np.ndarray, np.ndarray]:
@@ -44,8 +43,7 @@ def check_feasible(problem: StressProblem) -> None:
     """Raise :class:`InfeasibleLoad` if no admissible forces balance the load."""
     qp = problem.scaled()
     _, resid = closest_balance(qp)
-    tol = FEASIBILITY_TOL_NMM * max(1.0, float(np.max(np.abs(qp.d))) / 1e3)
-    bad = np.abs(resid) > tol
+    bad = np.abs(resid) > feasibility_tolerance(qp.d)
     if bad.any():
         raise InfeasibleLoad(
             problem.posture,
@@ -128,18 +126,39 @@ def _solve_exact(problem: StressProblem, qp: ScaledQP, backend):
         x0, status = backend(qp)
         return x0, status, time.perf_counter() - start
     except KernelInfeasible:
-        check_feasible(problem)  # raises InfeasibleLoad with the unbalanced hinges
         reason = "kernel NNLS and scipy disagree on feasibility"
     except SolverFailed as exc:
         reason = exc.status
-    for other in ("osqp", "clarabel"):
-        if BACKENDS[other].available():
+    check_feasible(problem)  # raises InfeasibleLoad with the unbalanced hinges
+    try:
+        x0, other, status, elapsed = fallback_solve(qp)
+    except SolverFailed:
+        raise SolverFailed(
+            "exact", reason, problem, hint="the general backends failed too"
+        ) from None
+    return x0, f"exact kernel: {reason}; solved by {other} ({status})", elapsed
+
+
+#: The general backends tried, in order, when the exact kernel does not solve a problem.
+FALLBACK_BACKENDS = ("osqp", "clarabel")
+
+
+def fallback_solve(qp: ScaledQP) -> tuple[np.ndarray, str, str, float]:
+    """(x [N], backend, status, wall time [s]) from the first installed backend of
+    ``FALLBACK_BACKENDS`` whose answer, made exact on its active set, balances a QP known to
+    be feasible within ``residual_tolerance``; SolverFailed if none does."""
+    for name in FALLBACK_BACKENDS:
+        if BACKENDS[name].available():
             try:
-                x0, status, elapsed = _solve_general(problem, qp, other, get_backend(other))
-                return x0, f"exact kernel: {reason}; solved by {other} ({status})", elapsed
+                x0, status, elapsed = backend_solve(qp, get_backend(name))
             except SolverFailed:
                 continue
-    raise SolverFailed("exact", reason, problem, hint="the general backends failed too")
+            result = refine(qp.R, qp.d, qp.h, qp.ub, x0)
+            if result.converged and np.max(
+                np.abs(qp.R @ result.x - qp.d), initial=0.0
+            ) <= residual_tolerance(qp.R, result.x, qp.d):
+                return result.x, name, status, elapsed
+    raise SolverFailed("+".join(FALLBACK_BACKENDS), "every general backend failed")
 
 
 def _solve_general(problem: StressProblem, qp: ScaledQP, solver: str, backend):
@@ -189,6 +208,7 @@ __all__ = [
     "backend_solve",
     "check_feasible",
     "closest_balance",
+    "fallback_solve",
     "get_backend",
     "independent_rows",
     "solve",

@@ -1,0 +1,23 @@
+"""The two tolerances every solve path shares (Solution.check, the general backends, the
+batch fallback and the NumPy kernel; ``fl_kernel.c`` hard-codes the same numbers)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Largest equilibrium residual allowed per hinge [N·mm] for sums of moments up to
+#: 1000 N·mm; proportionally more for larger ones (round-off grows with them).
+RESIDUAL_TOL_NMM = 1e-9
+#: NNLS residual below which a load counts as balanced [N·mm], relative to max(1, |d|/1000).
+FEASIBILITY_TOL_NMM = 1e-7
+
+
+def residual_tolerance(R: np.ndarray, x: np.ndarray, d: np.ndarray) -> float:  # noqa: N803
+    """Allowed max |R x - d| [N·mm] (R [mm], x [N], d [N·mm])."""
+    moments = float(np.max(np.abs(R) @ np.abs(x) + np.abs(d), initial=0.0))
+    return RESIDUAL_TOL_NMM * max(1.0, moments / 1e3)
+
+
+def feasibility_tolerance(d: np.ndarray) -> float:
+    """Residual [N·mm] below which non-negative least squares calls a load balanced."""
+    return FEASIBILITY_TOL_NMM * max(1.0, float(np.max(np.abs(d), initial=0.0)) / 1e3)
