@@ -77,7 +77,7 @@ class PowerStress:
 
     def weights(self, pcsa_cm2: np.ndarray) -> np.ndarray:
         """Squared-stress weights [cm^-4]: the QP whose optimum starts the search."""
-        return 1.0 / np.asarray(pcsa_cm2, dtype=float) ** 2
+        return SquaredStress().weights(pcsa_cm2)
 
     def value(self, forces: np.ndarray, pcsa_cm2: np.ndarray) -> float:
         return float(np.sum((np.asarray(forces) / np.asarray(pcsa_cm2)) ** self.power))
@@ -100,7 +100,7 @@ class MinMaxStress:
 
     def weights(self, pcsa_cm2: np.ndarray) -> np.ndarray:
         """The secondary criterion's weights (squared stress) [cm^-4]."""
-        return 1.0 / np.asarray(pcsa_cm2, dtype=float) ** 2
+        return SquaredStress().weights(pcsa_cm2)
 
     def value(self, forces: np.ndarray, pcsa_cm2: np.ndarray) -> float:
         return float(np.max(np.asarray(forces) / np.asarray(pcsa_cm2), initial=0.0))

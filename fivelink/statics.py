@@ -18,8 +18,7 @@ if TYPE_CHECKING:
 else:
     from ._lazy import pinocchio as pin
 
-from .model import ThumbModel, body_placements, dof_axes, pinocchio_q, point_in_world
-from .spec import Load
+from .model import ThumbModel, body_placements, dof_axes, pinocchio_q
 
 
 @dataclass(frozen=True)
@@ -35,15 +34,6 @@ class AppliedLoad:
     body: int
     point: np.ndarray
     force: np.ndarray
-
-
-def place_load(thumb: ThumbModel, load: Load, magnitude_n: float, placements) -> AppliedLoad:
-    """The load of magnitude [N] at the posture given by ``placements``; its direction is
-    fixed in its body and turns with it."""
-    k = thumb.body_index(load.body)
-    point = point_in_world(thumb, placements, load.body, load.point)
-    force = magnitude_n * (placements[k].rotation @ load.direction)
-    return AppliedLoad(body=k, point=point, force=force)
 
 
 def load_moments(thumb: ThumbModel, applied: AppliedLoad, placements) -> np.ndarray:

@@ -124,51 +124,62 @@ class Engine:
             return npqp.solve_qp(R, d, h, ub)
         return solve_qp_c(self.lib, R, d, h, ub)
 
-    def solve_batch(self, q, qlo, qhi, check_range, p, load, h, ub, threads=None):
-        """Raw batch solve; see ``fl_solve_batch``. Arrays broadcast along the first axis."""
-        lay = self.layout
-        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
-        n, m, nd = q.shape[0], lay.m, lay.n_dof
-        load = np.broadcast_to(np.asarray(load, dtype=float).reshape(-1), (n,))
-        args = [np.ascontiguousarray(a, dtype=float) for a in (p, load, h, ub)]
-        # per-sample rows (stride = row length) or one row for all (stride 0); the load is (N,)
-        strides = [args[0].shape[-1] if args[0].ndim == 2 else 0, 1]
-        strides += [a.shape[-1] if a.ndim == 2 else 0 for a in args[2:]]
-        out = {
+    def _buffers(self, n: int) -> dict[str, np.ndarray]:
+        """The output arrays of ``fl_solve_batch`` for n samples."""
+        m, n_dof = self.layout.m, self.layout.n_dof
+        return {
             "forces": np.zeros((n, m)),
             "status": np.zeros(n, dtype=np.intc),
             "residual": np.full(n, np.nan),
             "rforce": np.full((n, 3, 3), np.nan),
             "rmoment": np.full((n, 3, 3), np.nan),
-            "lam": np.zeros((n, nd)),
+            "lam": np.zeros((n, n_dof)),
             "iters": np.zeros(n, dtype=np.intc),
         }
-        if self.lib is None:
-            return self._solve_batch_python(q, qlo, qhi, check_range, args, strides, out)
-        self.lib.fl_solve_batch(
+
+    def _solve_args(self, n, threads, q, qlo, qhi, check_range, inputs, strides, out) -> tuple:
+        """The ctypes arguments of ``fl_solve_batch``; ``inputs`` are p, load, h, ub (C
+        contiguous), ``strides`` their row lengths (0 = one row for all samples)."""
+        ip = ctypes.POINTER(ctypes.c_int)
+        per_sample = []
+        for a, stride in zip(inputs, strides, strict=True):
+            per_sample += [_ptr(a), ctypes.c_long(stride)]
+        return (
             ctypes.c_int(n),
-            ctypes.c_int(threads or default_threads()),
-            self._info.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            ctypes.c_int(threads),
+            self._info.ctypes.data_as(ip),
             _ptr(q),
             ctypes.c_long(5),
-            _ptr(np.ascontiguousarray(qlo, dtype=float)),
-            _ptr(np.ascontiguousarray(qhi, dtype=float)),
+            _ptr(qlo),
+            _ptr(qhi),
             ctypes.c_int(int(check_range)),
-            _ptr(args[0]),
-            ctypes.c_long(strides[0]),
-            _ptr(args[1]),
-            ctypes.c_long(strides[1]),
-            _ptr(args[2]),
-            ctypes.c_long(strides[2]),
-            _ptr(args[3]),
-            ctypes.c_long(strides[3]),
+            *per_sample,
             _ptr(out["forces"]),
-            out["status"].ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            out["status"].ctypes.data_as(ip),
             _ptr(out["residual"]),
             _ptr(out["rforce"]),
             _ptr(out["rmoment"]),
             _ptr(out["lam"]),
-            out["iters"].ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            out["iters"].ctypes.data_as(ip),
+        )
+
+    def solve_batch(self, q, qlo, qhi, check_range, p, load, h, ub, threads=None):
+        """Raw batch solve; see ``fl_solve_batch``. Arrays broadcast along the first axis."""
+        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        n = q.shape[0]
+        load = np.broadcast_to(np.asarray(load, dtype=float).reshape(-1), (n,))
+        args = [np.ascontiguousarray(a, dtype=float) for a in (p, load, h, ub)]
+        # per-sample rows (stride = row length) or one row for all (stride 0); the load is (N,)
+        strides = [args[0].shape[-1] if args[0].ndim == 2 else 0, 1]
+        strides += [a.shape[-1] if a.ndim == 2 else 0 for a in args[2:]]
+        out = self._buffers(n)
+        if self.lib is None:
+            return self._solve_batch_python(q, qlo, qhi, check_range, args, strides, out)
+        limits = [np.ascontiguousarray(x, dtype=float) for x in (qlo, qhi)]
+        self.lib.fl_solve_batch(
+            *self._solve_args(
+                n, threads or default_threads(), q, *limits, check_range, args, strides, out
+            )
         )
         return out
 
@@ -176,49 +187,19 @@ class Engine:
         """A zero-argument C call solving one posture into preallocated buffers: (call,
         buffers); write ``buffers["q"]`` and ``buffers["load"]`` first."""
         assert self.lib is not None
-        m, n_dof = self.layout.m, self.layout.n_dof
         buf = {
             "q": np.zeros(5),
             "load": np.zeros(1),
-            "forces": np.zeros((1, m)),
-            "status": np.zeros(1, dtype=np.intc),
-            "residual": np.zeros(1),
-            "rforce": np.zeros((1, 3, 3)),
-            "rmoment": np.zeros((1, 3, 3)),
-            "lam": np.zeros((1, n_dof)),
-            "iters": np.zeros(1, dtype=np.intc),
+            **self._buffers(1),
             "qlo": np.ascontiguousarray(skeleton.lower, dtype=float),
             "qhi": np.ascontiguousarray(skeleton.upper, dtype=float),
             "p": np.ascontiguousarray(p, dtype=float),
             "h": np.ascontiguousarray(h, dtype=float),
             "ub": np.ascontiguousarray(ub, dtype=float),
         }
-        ip = ctypes.POINTER(ctypes.c_int)
-        zero = ctypes.c_long(0)
-        args = (
-            ctypes.c_int(1),
-            ctypes.c_int(1),
-            self._info.ctypes.data_as(ip),
-            _ptr(buf["q"]),
-            zero,
-            _ptr(buf["qlo"]),
-            _ptr(buf["qhi"]),
-            ctypes.c_int(int(check_range)),
-            _ptr(buf["p"]),
-            zero,
-            _ptr(buf["load"]),
-            zero,
-            _ptr(buf["h"]),
-            zero,
-            _ptr(buf["ub"]),
-            zero,
-            _ptr(buf["forces"]),
-            buf["status"].ctypes.data_as(ip),
-            _ptr(buf["residual"]),
-            _ptr(buf["rforce"]),
-            _ptr(buf["rmoment"]),
-            _ptr(buf["lam"]),
-            buf["iters"].ctypes.data_as(ip),
+        inputs = [buf["p"], buf["load"], buf["h"], buf["ub"]]
+        args = self._solve_args(
+            1, 1, buf["q"], buf["qlo"], buf["qhi"], check_range, inputs, [0, 0, 0, 0], buf
         )
         fn = self.lib.fl_solve_batch
 

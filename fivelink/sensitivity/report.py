@@ -22,7 +22,7 @@ def _normal_ranks(values: np.ndarray) -> np.ndarray:
     noise; the indices are those of the output's ranks."""
     out = np.full(values.shape, np.nan)
     ok = np.isfinite(values)
-    uniq, inverse, counts = np.unique(values[ok], return_inverse=True, return_counts=True)
+    _, inverse, counts = np.unique(values[ok], return_inverse=True, return_counts=True)
     mid = np.cumsum(counts) - 0.5 * counts  # tied values (a silent muscle's zeros) share a rank
     out[ok] = mid[inverse] / max(ok.sum(), 1)
     return out
