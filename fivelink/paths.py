@@ -62,10 +62,13 @@ def _block_label(tendon: Tendon, i: int, b: Block) -> str:
     return f"{tendon.name} block {i + 1} ({b.kind}{where}, {b.points[0]} -> {b.points[-1]})"
 
 
-def tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[ca.SX]]:
-    """Length of a tendon and one validity margin per block, from its nodes' positions."""
+def tendon_length(
+    tendon: Tendon, pos: dict[str, ca.SX], radii: Sequence[ca.SX | None] | None = None
+) -> tuple[ca.SX, list[ca.SX]]:
+    """Length of a tendon and one validity margin per block, from its nodes' positions
+    (``radii``: per block, a symbol for a W block's radius instead of its value)."""
     total, margins = ca.SX(0.0), []
-    for b in tendon.blocks:
+    for i, b in enumerate(tendon.blocks):
         if b.kind == "A":
             length, margin = blocks.length_a([pos[p] for p in b.points])
         elif b.kind == "E":
@@ -78,6 +81,12 @@ def tendon_length(tendon: Tendon, pos: dict[str, ca.SX]) -> tuple[ca.SX, list[ca
                 pos[str(b.after)],
                 pos[f"axis:{b.joint}"],
                 pos[f"axis:{b.joint}+u"],
+            )
+        elif b.kind == "W":
+            assert b.axis is not None and b.radius is not None  # spec.check_wrap
+            radius = radii[i] if radii is not None and radii[i] is not None else b.radius
+            length, margin = blocks.length_w(
+                pos[b.points[0]], pos[b.points[1]], pos[b.axis[0]], pos[b.axis[1]], radius
             )
         else:  # "F"
             length, margin = blocks.length_f(
@@ -167,6 +176,7 @@ def check_margins(pm: PathModel, margins: np.ndarray, q: np.ndarray) -> None:
         raise PathGeometryError(
             f"{pm.margin_labels[k]} has no valid geometry at {angles} deg "
             "(B: the Landsmeer arc no longer fits; F: a tangent is 75 deg or more from the chord;"
+            " W: a point inside the cylinder or a wrap of 150 deg or more;"
             " A/E: a zero-length segment)"
         )
 

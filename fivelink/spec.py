@@ -27,7 +27,7 @@ BODY_NAMES: tuple[str, ...] = (
 #: The nine muscle-tendon units of the paper.
 MUSCLE_NAMES: tuple[str, ...] = ("FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI")
 #: Building blocks of the tendon paths.
-BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F")
+BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F", "W")
 #: CMC joint types.
 CMC_TYPES: tuple[str, ...] = ("hinges", "spherical")
 #: Equilibrium DOFs of a spherical CMC: moments about the trapezium-frame axes through its centre.
@@ -180,13 +180,17 @@ class Block:
 
     Attributes:
         kind: ``A`` straight polyline, ``B`` Landsmeer III arc, ``E`` dorsal circular arc
-            (radius 1.3 x chord), ``F`` quartic arc (C1 with its neighbours).
+            (radius 1.3 x chord), ``F`` quartic arc (C1 with its neighbours), ``W`` over a
+            wrapping cylinder.
         points: Control points the block runs through, in path order (A: two or more;
             B, E, F: exactly two, start and end).
         joint: Hinge the block crosses (B: the arc lies in the plane normal to it; E: the arc
             bulges away from it).
         before: B and F: point before ``points[0]`` that sets the incoming tangent.
         after: B and F: point after ``points[-1]`` that sets the outgoing tangent.
+        axis: W: two control points on the cylinder's axis, on one body; the tendon turns
+            about the axis from the first to the second in the right-hand sense.
+        radius: W: the cylinder's radius [m].
     """
 
     kind: str
@@ -194,6 +198,8 @@ class Block:
     joint: str | None = None
     before: str | None = None
     after: str | None = None
+    axis: tuple[str, str] | None = None
+    radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -248,7 +254,7 @@ def check_tendon(t: Tendon) -> None:
     for b in t.blocks:
         if b.kind not in BLOCK_KINDS:
             raise fail(f"unknown block kind '{b.kind}' ({', '.join(BLOCK_KINDS)})")
-        used = [*b.points, *(x for x in (b.before, b.after) if x is not None)]
+        used = [*b.points, *(x for x in (b.before, b.after) if x is not None), *(b.axis or ())]
         missing = [x for x in used if x not in names]
         if missing:
             raise fail(f"block {b.kind} names undefined points {missing}")
@@ -258,6 +264,8 @@ def check_tendon(t: Tendon) -> None:
             raise fail(f"block {b.kind} needs its hinge, one of {', '.join(JOINT_NAMES)}")
         if b.kind in "BF" and (b.before is None or b.after is None):
             raise fail(f"block {b.kind} needs 'before' and 'after' points")
+        if b.kind == "W":
+            check_wrap(b, {p.name: p.body for p in t.points}, fail)
     for prev, nxt in zip(t.blocks[:-1], t.blocks[1:], strict=True):
         if prev.points[-1] != nxt.points[0]:
             raise fail(f"blocks do not join ('{prev.points[-1]}' then '{nxt.points[0]}')")
@@ -266,6 +274,19 @@ def check_tendon(t: Tendon) -> None:
     bad = {k: v for k, v in t.pcsa.items() if not (np.isfinite(v) and v > 0)}
     if bad:
         raise fail(f"PCSA must be positive, got {bad}")
+
+
+def check_wrap(b: Block, bodies: Mapping[str, str], fail) -> None:
+    """A W block's cylinder: two distinct axis points on one body and a positive radius."""
+    if b.axis is None or len(b.axis) != 2 or b.axis[0] == b.axis[1]:
+        raise fail("block W needs 'axis': two different control points on the cylinder's axis")
+    if bodies[b.axis[0]] != bodies[b.axis[1]]:
+        raise fail(
+            f"block W: axis points '{b.axis[0]}' ({bodies[b.axis[0]]}) and '{b.axis[1]}' "
+            f"({bodies[b.axis[1]]}) must be on one body"
+        )
+    if b.radius is None or not (np.isfinite(b.radius) and b.radius > 0):
+        raise fail(f"block W needs a positive finite radius, got {b.radius}")
 
 
 @dataclass(frozen=True)

@@ -55,7 +55,7 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
         after = bt.str("after", sorted(seen)) if bt.has("after") else None
         if kind == "A" and len(pts) < 2:
             raise bt.fail("points", "block A needs at least two points")
-        if kind in "BEF" and len(pts) != 2:
+        if kind in "BEFW" and len(pts) != 2:
             raise bt.fail("points", f"block {kind} spans exactly two points (start, end)")
         if kind in "BE" and joint is None:
             raise DataFileError(
@@ -67,7 +67,29 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
                 f"missing key '{bt.prefix}{'before' if before is None else 'after'}' "
                 f"(block {kind} takes its tangents from the neighbouring points)",
             )
-        blocks.append(Block(kind=kind, points=pts, joint=joint, before=before, after=after))
+        axis, radius = None, None
+        if kind == "W":
+            axis_names = bt.str_list("axis")
+            for a in axis_names:
+                if a not in seen:
+                    raise bt.fail(
+                        "axis", f"unknown control point '{a}'; defined: {', '.join(sorted(seen))}"
+                    )
+            if len(axis_names) != 2:
+                raise bt.fail("axis", "block W: two control points on the cylinder's axis")
+            axis = (axis_names[0], axis_names[1])
+            radius = bt.number("radius_mm", positive=True) * MM
+        blocks.append(
+            Block(
+                kind=kind,
+                points=pts,
+                joint=joint,
+                before=before,
+                after=after,
+                axis=axis,
+                radius=radius,
+            )
+        )
     for prev, nxt in zip(blocks[:-1], blocks[1:], strict=True):
         if prev.points[-1] != nxt.points[0]:
             raise DataFileError(

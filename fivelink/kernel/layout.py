@@ -21,7 +21,7 @@ from ..model import ThumbModel
 from ..spec import JOINT_NAMES, SURFACE_NAMES, Load, Tendon
 
 #: Bumped whenever the generated function or the C kernel changes meaning.
-KERNEL_VERSION = "5"
+KERNEL_VERSION = "6"
 #: The second node of a B block sits this far along its hinge axis [m] (as ``paths``).
 AXIS_LEVER = 10e-3
 
@@ -49,6 +49,8 @@ class Layout:
         muscles: Tendon names (columns).
         nodes: Per tendon, its nodes.
         n_blocks: Building blocks in all (one validity margin each).
+        radius_at: Per tendon, per block: the offset in p of a W block's radius (-1 for
+            the other kinds).
         load_body: Body index of the load.
         surface_bodies: Per joint surface (cmc, mp, ip): (proximal body, first distal body).
         n_params: Length of ``p``.
@@ -62,6 +64,7 @@ class Layout:
     muscles: tuple[str, ...]
     nodes: tuple[tuple[Node, ...], ...]
     n_blocks: int
+    radius_at: tuple[tuple[int, ...], ...]
     load_body: int
     surface_bodies: tuple[tuple[int, int], ...]
     n_params: int
@@ -88,7 +91,9 @@ class Layout:
                 tuple(
                     (
                         t.pattern,
-                        tuple((b.kind, b.points, b.joint, b.before, b.after) for b in t.blocks),
+                        tuple(
+                            (b.kind, b.points, b.joint, b.before, b.after, b.axis) for b in t.blocks
+                        ),
                     )
                     for t in tendons
                 ),
@@ -117,7 +122,7 @@ JOINTS_AT = 0  # 5 x (point 3, direction 3)
 CENTRE_AT = 30  # spherical CMC centre (3); zeros for hinges
 LOAD_AT = 33  # load point (3), direction (3), in its body's reference coordinates
 SURFACES_AT = 39  # 3 x (centre 3, normal 3)
-POINTS_AT = 57  # then every tendon control point, 3 each
+POINTS_AT = 57  # then every tendon control point, 3 each, then every W block's radius
 
 
 def make_layout(
@@ -140,6 +145,13 @@ def make_layout(
                 ns.append(Node(f"axis:{b.joint}", parent, axis_of=j, lever=0.0))
                 ns.append(Node(f"axis:{b.joint}+u", parent, axis_of=j, lever=1.0))
         nodes.append(tuple(ns))
+    radius_at = []
+    for t in tendons:
+        offs = []
+        for b in t.blocks:
+            offs.append(at if b.kind == "W" else -1)
+            at += 1 if b.kind == "W" else 0
+        radius_at.append(tuple(offs))
     m, n = len(tendons), len(thumb.dof_names)
     shapes: dict[str, tuple[int, ...]] = {
         "length": (m,),
@@ -175,6 +187,7 @@ def make_layout(
         muscles=tuple(t.name for t in tendons),
         nodes=tuple(nodes),
         n_blocks=n_blocks,
+        radius_at=tuple(radius_at),
         load_body=thumb.body_index(load_body),
         surface_bodies=surf,
         n_params=at,
@@ -200,4 +213,6 @@ def pack_geometry(
         parts += [skel.surfaces[s].centre, skel.surfaces[s].normal]
     for t in tendons:
         parts += [p.position for p in t.points]
+    for t in tendons:
+        parts += [np.array([b.radius]) for b in t.blocks if b.kind == "W"]
     return np.concatenate(parts).astype(float)

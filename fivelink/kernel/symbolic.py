@@ -127,17 +127,18 @@ def build_function(layout: Layout, tendons: Sequence[Tendon], *, ad: bool = Fals
     tf = poe_transforms(layout.spherical, pts, dirs, centre, q, delta)
     lengths, margins = [], []
     node_pos, node_force = [], []  # per tendon: world positions and forces per unit tension
-    for tendon, nodes in zip(tendons, layout.nodes, strict=True):
+    for tendon, nodes, r_at in zip(tendons, layout.nodes, layout.radius_at, strict=True):
         world = {}
         for nd in nodes:
             r, t = tf[nd.body]
             world[nd.name] = r @ node_reference(nd, p, pts, dirs) + t
-        length, ms = tendon_length(tendon, world)
+        radii = [p[k] if k >= 0 else None for k in r_at]
+        length, ms = tendon_length(tendon, world, radii)
         lengths.append(length)
         margins += ms
         sym = ca.SX.sym(f"{tendon.name}_nodes", 3 * len(nodes))
         local = {nd.name: sym[3 * i : 3 * i + 3] for i, nd in enumerate(nodes)}
-        length_p, _ = tendon_length(tendon, local)
+        length_p, _ = tendon_length(tendon, local, radii)
         grad = ca.substitute(
             ca.gradient(length_p, sym), sym, ca.vertcat(*(world[nd.name] for nd in nodes))
         )

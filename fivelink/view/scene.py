@@ -128,6 +128,11 @@ def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
             pts = blocks.sample_b(
                 w(b.before), w(b.points[0]), w(b.points[1]), w(b.after), axis_pts[j], axis_dirs[j]
             )
+        elif b.kind == "W":
+            assert b.axis is not None and b.radius is not None
+            pts = blocks.sample_w(
+                w(b.points[0]), w(b.points[1]), w(b.axis[0]), w(b.axis[1]), b.radius
+            )
         else:
             pts = blocks.sample_f(w(b.before), w(b.points[0]), w(b.points[1]), w(b.after))
         pieces.append(pts if not pieces else pts[1:])
