@@ -240,7 +240,7 @@ def wrap_angle(p0, p1, c0, c1, radius: float) -> float:
     a, b = p0 - c0, p1 - c0
     a, b = a - a.dot(u) * u, b - b.dot(u) * u
     phi = math.atan2(np.cross(a, b).dot(u), a.dot(b)) % (2 * math.pi)
-    da, db = np.linalg.norm(a), np.linalg.norm(b)
+    da, db = float(np.linalg.norm(a)), float(np.linalg.norm(b))
     return phi - math.acos(min(radius / da, 1.0)) - math.acos(min(radius / db, 1.0))
 
 

@@ -84,7 +84,8 @@ def tendon_length(
             )
         elif b.kind == "W":
             assert b.axis is not None and b.radius is not None  # spec.check_wrap
-            radius = radii[i] if radii is not None and radii[i] is not None else b.radius
+            given = radii[i] if radii is not None else None
+            radius = given if given is not None else b.radius
             length, margin = blocks.length_w(
                 pos[b.points[0]], pos[b.points[1]], pos[b.axis[0]], pos[b.axis[1]], radius
             )

@@ -15,10 +15,10 @@ from fivelink.exceptions import DataFileError, InvalidValue, PathGeometryError
 from fivelink.spec import Block, ControlPoint, Tendon, check_tendon
 
 Z = np.array([0.0, 0.0, 1.0])
-O = np.zeros(3)
+ORIGIN = np.zeros(3)
 
 
-def _w(p0, p1, c0=O, c1=Z, r=1.0):
+def _w(p0, p1, c0=ORIGIN, c1=Z, r=1.0):
     syms = [ca.SX.sym(f"x{i}", 3) for i in range(4)]
     length, margin = blocks.length_w(*syms, r)
     grad = ca.gradient(length, ca.vertcat(*syms))
@@ -38,7 +38,7 @@ def test_quarter_turn_with_rise_is_the_unrolled_straight_line():
 def test_half_plane_belt_over_a_pulley():
     # both ends hang at distance d from the axis, symmetric: planar closed form
     r, d = 1.5, 5.0
-    length, _, _ = _w([d, -1e-9, 0.0], [-d, -1e-9, 0.0], c0=O, c1=Z, r=r)
+    length, _, _ = _w([d, -1e-9, 0.0], [-d, -1e-9, 0.0], c0=ORIGIN, c1=Z, r=r)
     alpha = math.acos(r / d)
     assert length == pytest.approx(
         2 * math.sqrt(d * d - r * r) + r * (math.pi - 2 * alpha), rel=1e-8
@@ -52,7 +52,7 @@ def test_straight_when_the_line_clears_the_cylinder_and_other_side_by_swapping_t
     length, _, _ = _w(p0, p1, r=1.0)
     assert length == pytest.approx(straight, abs=1e-14)
     # about -z the tendon is held below the cylinder: it must wrap round it
-    length_other, _, _ = _w(p0, p1, c0=Z, c1=O, r=1.0)
+    length_other, _, _ = _w(p0, p1, c0=Z, c1=ORIGIN, r=1.0)
     assert length_other > straight + 1.0
 
 
@@ -68,7 +68,7 @@ def test_continuous_in_value_and_slope_at_lift_off():
     lo, hi = -3.0, 3.0
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        if blocks.wrap_angle(p0, [-4.0, mid, 0.5], O, Z, r) > 0:
+        if blocks.wrap_angle(p0, [-4.0, mid, 0.5], ORIGIN, Z, r) > 0:
             hi = mid
         else:
             lo = mid
