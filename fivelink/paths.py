@@ -11,6 +11,12 @@ Two independent routes to the moment arm of muscle i about hinge j:
   the force per unit tension the tendon exerts on point k (for a straight segment, the unit
   vector along it: the line of action where it crosses the hinge).
 
+A path is a chain of building blocks (:mod:`fivelink.blocks`): the paper's A (straight), B
+(Landsmeer III over a hinge), E (dorsal arc) and F (quartic arc), and W, a tendon held on one
+side of a wrapping cylinder fixed in a bone (tangent lines and a helical arc; straight when the
+line clears the cylinder), with the cylinder's axis points as nodes so that both routes
+below see the forces a wrap exerts on its bone.
+
 A positive moment arm means tension flexes (F/E hinges) or abducts (Ab/Ad hinges).
 The virtual-work route runs in the fast kernel (:mod:`fivelink.kernel`); the geometric one
 (:func:`moment_arms_geometric`) is the independent cross-check. Inside: metres and radians.

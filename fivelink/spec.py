@@ -7,6 +7,7 @@ Arrays are read-only.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -295,16 +296,35 @@ class Load:
 
     The force applied to the thumb is ``magnitude * direction`` with ``direction`` fixed in
     ``body`` (it turns with the distal phalanx).
+
+    A direction given as an angle in a plane (``plane`` = two orthonormal vectors e1, e2;
+    direction = cos(angle) e1 + sin(angle) e2) keeps that parametrization, so that
+    :meth:`turned` can sweep it.
     """
 
     body: str
     point: np.ndarray  # [m], reference posture, trapezium frame
     direction: np.ndarray  # unit, in the body frame (= trapezium frame at reference)
     source: str = ""
+    plane: tuple[np.ndarray, np.ndarray] | None = None
+    angle: float | None = None  # [rad], in ``plane`` from its first vector
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "point", _frozen(self.point))
         object.__setattr__(self, "direction", _frozen(self.direction))
+
+    def turned(self, angle: float) -> Load:
+        """The same load with its direction at ``angle`` [rad] in its plane."""
+        from .exceptions import InvalidValue
+
+        if self.plane is None:
+            raise InvalidValue(
+                "this load's direction is a fixed vector; give it as direction_from, "
+                "direction_toward and direction_angle_deg to sweep it"
+            )
+        e1, e2 = self.plane
+        d = math.cos(angle) * e1 + math.sin(angle) * e2
+        return Load(self.body, self.point, d, self.source, self.plane, angle)
 
 
 @dataclass(frozen=True)

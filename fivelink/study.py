@@ -167,6 +167,7 @@ class Outcome:
     reactions: Mapping[str, JointReaction] = field(default_factory=dict)
     diagnosis: InfeasibleLoad | None = None
     failure: SolverFailed | None = None
+    provenance: Mapping[str, object] | None = None  # of the problem, solved or not
 
     @property
     def ok(self) -> bool:
@@ -239,9 +240,23 @@ def solve_posture(
     try:
         solution = solve(problem, solver)
     except InfeasibleLoad as exc:
-        return Outcome(sc.label, posture.name, problem.load_n, paths, diagnosis=exc)
+        return Outcome(
+            sc.label,
+            posture.name,
+            problem.load_n,
+            paths,
+            diagnosis=exc,
+            provenance=dict(problem.provenance),
+        )
     except SolverFailed as exc:
-        return Outcome(sc.label, posture.name, problem.load_n, paths, failure=exc)
+        return Outcome(
+            sc.label,
+            posture.name,
+            problem.load_n,
+            paths,
+            failure=exc,
+            provenance=dict(problem.provenance),
+        )
     return Outcome(
         sc.label, posture.name, problem.load_n, paths, solution, joint_reactions(paths, solution)
     )

@@ -26,7 +26,7 @@ def test_postures_and_muscles(capsys):
     for name in ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp"):
         assert name in out
     code, out, _ = run(capsys, "muscles")
-    assert code == 0 and "PCSA jacobson-lieber [cm^2]" in out and "EAFAF" in out
+    assert code == 0 and "PCSA jacobson-lieber [cm^2]" in out and "EAFAW" in out
 
 
 def test_moment_arms_table(capsys):
@@ -205,8 +205,8 @@ def test_report_tables(capsys):
         ),
         (["solve", "key-pinch", "--without", "EIP"], "Unknown muscle 'EIP'. Available: ADP"),
         (
-            ["solve", "wide-grasp", "--angles", "cmc_fe=0"],
-            "no non-negative muscle forces balance the 10 N load",
+            ["solve", "key-pinch", "--sigma-max", "1"],
+            "no non-negative muscle forces capped at 1 N/cm^2 (--sigma-max) balance the 10 N load",
         ),
         (["report", "--load", "inf"], "non-negative number of newtons, got inf"),
     ],

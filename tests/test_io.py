@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import fivelink as fl
@@ -49,10 +50,15 @@ def test_estimates_are_labelled(tendons):
 
 
 def test_paper_patterns(tendons):
+    """The paper's block patterns, except where a sourced RUHM wrap cylinder crosses the IP
+    (W instead of the paper's F, said in the tendon's pattern note)."""
     patterns = {t.name: t.pattern for t in tendons}
+    for name in ("FPL", "EPL"):
+        t = next(t for t in tendons if t.name == name)
+        assert t.pattern.endswith("W") and "F arc" in t.pattern_note and "RUHM" in t.pattern_note
     assert patterns == {
-        "FPL": "ABAF",
-        "EPL": "EAFAF",
+        "FPL": "ABAW",
+        "EPL": "EAFAW",
         "EPB": "EAFA",
         "FPB": "A",
         "OPP": "A",
@@ -126,8 +132,8 @@ def test_malformed_toml(tmp_path):
 
 def test_pattern_must_match_blocks(tmp_path):
     tendons = _copy(tmp_path, "tendons")
-    _edit(tendons / "FPL.toml", 'pattern = "ABAF"', 'pattern = "ABA"')
-    with pytest.raises(DataFileError, match="'ABA' does not match the blocks \\('ABAF'\\)"):
+    _edit(tendons / "FPL.toml", 'pattern = "ABAW"', 'pattern = "ABA"')
+    with pytest.raises(DataFileError, match="'ABA' does not match the blocks \\('ABAW'\\)"):
         fl.load_tendon("FPL", tendons)
 
 
@@ -155,12 +161,34 @@ def test_posture_angle_unknown_joint(tmp_path):
 def test_load_direction_must_be_unit(tmp_path):
     postures = _copy(tmp_path, "postures")
     _edit(
-        postures / "wide-grasp.toml",
-        "direction = [-0.7071067811865476, 0.0, 0.7071067811865476]",
-        "direction = [-0.7071067811865476, 0.0, 1.0]",
+        postures / "key-pinch.toml", "direction = [-1.0, 0.0, 0.0]", "direction = [-1.0, 0.0, 1.0]"
     )
     with pytest.raises(DataFileError, match="'load.direction': direction must be a unit vector"):
+        fl.load_posture("key-pinch", postures)
+
+
+def test_load_direction_as_an_angle_in_a_plane(tmp_path):
+    p = fl.load_posture("wide-grasp")
+    assert p.load.angle == pytest.approx(np.radians(45.0))
+    np.testing.assert_allclose(p.load.direction, [-(0.5**0.5), 0.0, 0.5**0.5], atol=1e-15)
+    np.testing.assert_allclose(p.load.turned(np.radians(90.0)).direction, [-1, 0, 0], atol=1e-15)
+    postures = _copy(tmp_path, "postures")
+    _edit(
+        postures / "wide-grasp.toml",
+        "direction_toward = [-1.0, 0.0, 0.0]",
+        "direction_toward = [0.0, 0.0, 2.0]",
+    )
+    with pytest.raises(DataFileError, match="direction_toward"):
         fl.load_posture("wide-grasp", postures)
+    _edit(
+        postures / "wide-grasp.toml",
+        "direction_toward = [0.0, 0.0, 2.0]",
+        "direction_toward = [-1.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]",
+    )
+    with pytest.raises(DataFileError, match="not both"):
+        fl.load_posture("wide-grasp", postures)
+    with pytest.raises(fl.exceptions.InvalidValue, match="fixed vector"):
+        fl.load_posture("key-pinch").load.turned(0.0)
 
 
 def test_a_tendon_built_in_python_is_validated(tendons):

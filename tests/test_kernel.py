@@ -117,7 +117,10 @@ def test_kernel_equals_cvxpy_osqp_on_random_postures_and_loads(
         np.testing.assert_allclose(res.forces_N[k], full, atol=tol, rtol=0)
         _kkt_from_r_and_tau(problem, res.forces_N[k][kept])
         solved += 1
-    assert solved > N_AGREE // 5 and infeasible > 0  # both verdicts were exercised
+    assert solved > N_AGREE // 5  # the solved verdict was exercised, and the infeasible one
+    # wherever random postures reach it (the default model balances every random sample
+    # since the first-compartment correction; the capped and reduced models do not)
+    assert infeasible > 0 or case == "default"
     assert failed < N_AGREE // 100  # the general backends fail rarely (the known defect)
 
 

@@ -131,37 +131,58 @@ def test_length_is_continuous_and_smooth_across_the_range(paths, skeleton, task_
         lengths, arms = moment_arms_batch(paths, qs)
         r = arms[:, :, joint]
         assert np.all(np.abs(np.diff(lengths, axis=0)) <= np.abs(r).max() * step * 1.01 + 1e-15)
-        # slope of the moment arm [mm/rad] stays bounded and changes gradually
+        # slope of the moment arm [mm/rad] stays bounded and changes gradually, except
+        # where a tendon lifts off (or touches) a W cylinder: a wrap is C1 in length, so its
+        # moment arm is continuous but its slope may step there, and only there
         slope = np.diff(r, axis=0) / step / MM
         assert np.abs(slope).max() < 60.0
-        assert np.abs(np.diff(slope, axis=0)).max() < 1.0
+        kinks = np.argwhere(np.abs(np.diff(slope, axis=0)) >= 1.0)
+        for k, i in kinks:
+            assert _w_state(paths, qs[k]) != _w_state(paths, qs[k + 2]), (
+                f"{paths.names[i]}: moment-arm kink at sample {k + 1} without a W lift-off"
+            )
 
 
-#: Smutz et al. 1998 roles (reference README) as signs of the moment arm; FDI from anatomy
-#: (it pulls MC1 toward the index). +1 flexes / abducts, -1 extends / adducts.
-EXPECTED_SIGNS = {
-    "FPL": {"cmc_fe": +1, "mp_fe": +1, "ip_fe": +1},  # pure flexor
-    "FPB": {"cmc_fe": +1, "mp_fe": +1, "cmc_aa": -1},  # adductor and flexor
-    "EPL": {"cmc_fe": -1, "mp_fe": -1, "ip_fe": -1, "cmc_aa": -1},  # extensor and adductor
-    "EPB": {"cmc_fe": -1, "mp_fe": -1, "cmc_aa": +1},  # extensor and mild abductor
-    "APL": {"cmc_fe": -1, "cmc_aa": +1},  # extensor and abductor
-    "APB": {"cmc_aa": +1},  # mainly abductor
-    "ADP": {"cmc_fe": +1, "cmc_aa": -1},  # major flexor and adductor
-    "OPP": {"cmc_fe": +1, "cmc_aa": +1},  # flexor and abductor
-    "FDI": {"cmc_aa": -1},  # adducts MC1 toward the index (anatomy; not in Smutz)
-}
+def _w_state(paths, q):
+    """Per W block of every tendon: wrapped (True) or straight at posture q."""
+    from fivelink.blocks import wrap_angle
+
+    out = []
+    for t, nf in zip(paths.tendons, fl.paths.node_forces(paths, q), strict=True):
+        at = {p.name: nf.points[k] for k, p in enumerate(t.points)}
+        for b in t.blocks:
+            if b.kind == "W":
+                out.append(
+                    wrap_angle(at[b.points[0]], at[b.points[1]], *(at[a] for a in b.axis), b.radius)
+                    > 0
+                )
+    return tuple(out)
+
+
+#: Where the default data disagree with a role (moment arm below the roles file's 0.5 mm
+#: in the role's sense), measured and reported by ``compare-paper``; any other disagreement,
+#: or one of these disappearing, fails this test. APL's CMC abduction arm at key pinch fell
+#: to +0.3 mm with the first-compartment correction (0.3).
+KNOWN_ROLE_DEVIATIONS = {("key-pinch", "APL", "cmc_aa")}
 
 
 def test_signs_match_published_roles(paths, task_postures):
-    assert set(EXPECTED_SIGNS) == set(MUSCLE_NAMES)
+    from fivelink.report.validation import load_roles
+
+    roles = load_roles()
+    assert set(roles.signs) == set(MUSCLE_NAMES)
     postures = {"reference": np.zeros(5)} | {n: p.q for n, p in task_postures.items()}
     assert set(postures) == {"reference", "key-pinch", "screwdriver", "tip-pinch", "wide-grasp"}
+    deviations = set()
     for pname, q in postures.items():
         _, arms = lengths_and_moment_arms(paths, q)
-        for muscle, signs in EXPECTED_SIGNS.items():
+        for muscle, signs in roles.signs.items():
             for joint, sign in signs.items():
                 r = arms[paths.names.index(muscle), JOINT_NAMES.index(joint)] / MM
-                assert sign * r > 0.5, f"{pname}: {muscle} about {joint} is {r:+.2f} mm"
+                if not sign * r > roles.min_arm_mm:
+                    deviations.add((pname, muscle, joint))
+                    assert sign * r > 0.0, f"{pname}: {muscle} about {joint} is {r:+.2f} mm"
+    assert deviations == KNOWN_ROLE_DEVIATIONS
 
 
 def test_muscles_cross_only_the_joints_they_span(paths):

@@ -131,17 +131,22 @@ def test_bad_output_paths(capsys, argv, match):
 
 
 def test_what_if_json_and_csv_carry_every_scenario_and_its_edits(capsys):
+    # key pinch cannot be held with a low-median palsy: the unbalanced scenario carries its
+    # edits too; tip pinch can, and reports the PCSA its stress used
     code, out, _ = run(capsys, "solve", "key-pinch", "--palsy", "low-median", "--json")
     doc = json.loads(out)
     assert code == 0 and [s["label"] for s in doc["scenarios"]] == ["intact", "low-median palsy"]
     palsy = doc["scenarios"][1]["outcomes"][0]
+    assert palsy["ok"] is False and palsy["provenance"]["without"] == ["APB", "OPP"]
+    code, out, _ = run(capsys, "solve", "tip-pinch", "--palsy", "low-median", "--json")
+    palsy = json.loads(out)["scenarios"][1]["outcomes"][0]
     assert palsy["provenance"]["without"] == ["APB", "OPP"]
     assert palsy["provenance"]["pcsa_scale"] == {"FPB": 0.5}
     fpb = palsy["muscles"]["FPB"]
     assert fpb["pcsa_cm2"] == pytest.approx(0.33)  # the PCSA the stress used (half of 0.66)
     assert fpb["stress_N_per_cm2"] == pytest.approx(fpb["force_N"] / 0.33)
-    code, out, _ = run(capsys, "solve", "key-pinch", "--palsy", "low-median", "--csv")
-    assert code == 0 and out.count("low-median palsy,key-pinch") > 20
+    code, out, _ = run(capsys, "solve", "tip-pinch", "--palsy", "low-median", "--csv")
+    assert code == 0 and out.count("low-median palsy,tip-pinch") > 20
 
 
 def test_unbalanceable_what_if_has_one_exit_code_in_every_format(capsys):
@@ -247,7 +252,16 @@ def test_a_user_variant_outside_models_uses_the_shipped_base(tmp_path, capsys):
     (tmp_path / "myvariant.toml").write_text(
         src.replace('name = "spherical-cmc"', 'name = "myvariant"')
     )
-    code, out, err = run(capsys, "solve", "tip-pinch", "--model", str(tmp_path / "myvariant.toml"))
+    # (the spherical CMC balances key pinch only away from its task angles: see README)
+    code, out, err = run(
+        capsys,
+        "solve",
+        "key-pinch",
+        "--angles",
+        "cmc_fe=20,cmc_aa=5",
+        "--model",
+        str(tmp_path / "myvariant.toml"),
+    )
     assert code == 0, err
 
 
@@ -304,12 +318,15 @@ def test_report_json_and_csv(capsys):
 
 
 def test_a_physically_implausible_result_says_so(capsys):
-    code, out, _ = run(capsys, "solve", "wide-grasp")
-    assert code == 0 and "warning: implausible: " in out and "APL 566 N/cm^2" in out
+    # 100 N of key pinch asks more than 100 N/cm^2 of some muscles: every one is named
+    code, out, _ = run(capsys, "solve", "key-pinch", "--load", "100", "--json")
+    doc = json.loads(out)
+    over = [m for m, v in doc["muscles"].items() if v["stress_N_per_cm2"] > 100.0]
+    assert code == 0 and over and all(m in doc["warnings"][0] for m in over)
+    code, out, _ = run(capsys, "solve", "key-pinch", "--load", "100")
+    assert code == 0 and "warning: implausible: " in out
     code, out, _ = run(capsys, "solve", "key-pinch", "--json")
     assert json.loads(out)["warnings"] == []
-    code, out, _ = run(capsys, "solve", "wide-grasp", "--json")
-    assert "APL" in json.loads(out)["warnings"][0]
 
 
 def test_a_name_too_long_for_the_file_system_is_an_unknown_name(capsys):

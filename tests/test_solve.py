@@ -139,10 +139,10 @@ def test_zero_load_needs_no_force(paths, task_postures):
 
 
 def test_infeasible_load_names_the_hinges_and_the_residual(paths, task_postures):
-    q = fl.q_from_angles(SKEL, {"cmc_fe": 0}, base=task_postures["wide-grasp"].angles, degrees=True)
-    problem = build_problem(paths, task_postures["wide-grasp"], q=q)
+    # FPL is the only IP flexor: without it the key-pinch load cannot be held at the IP
+    problem = build_problem(paths, task_postures["key-pinch"], without=("FPL",))
     with pytest.raises(
-        InfeasibleLoad, match=r"unbalanced hinge\(s\) cmc_fe .*non-negative least squares"
+        InfeasibleLoad, match=r"unbalanced hinge\(s\) .*ip_fe .*non-negative least squares"
     ) as err:
         solve(problem)
     _, resid = closest_balance(problem.scaled())

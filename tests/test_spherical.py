@@ -112,7 +112,9 @@ def test_four_postures_solve_or_say_why_and_statics_hold(task_postures, sph_path
 def test_cli_and_view_with_the_spherical_model(sph_paths, task_postures, tmp_path, capsys):
     assert main(["report", "--model", "spherical-cmc"]) == 0
     assert "Table 1" in capsys.readouterr().out
-    assert main(["solve", "key-pinch", "--model", "spherical-cmc", "--json"]) == 0
+    # the ball joint balances key pinch only away from its task angles (README)
+    argv = ["solve", "key-pinch", "--model", "spherical-cmc", "--angles", "cmc_fe=20,cmc_aa=5"]
+    assert main([*argv, "--json"]) == 0
     import json
 
     doc = json.loads(capsys.readouterr().out)
@@ -121,7 +123,13 @@ def test_cli_and_view_with_the_spherical_model(sph_paths, task_postures, tmp_pat
     from fivelink import run_posture
     from fivelink.view.scene import build_scene
 
-    scene = build_scene(run_posture(sph_paths, task_postures["key-pinch"]))
+    q = fl.q_from_angles(
+        sph_paths.thumb.skeleton,
+        {"cmc_fe": 20, "cmc_aa": 5},
+        base=task_postures["key-pinch"].angles,
+        degrees=True,
+    )
+    scene = build_scene(run_posture(sph_paths, task_postures["key-pinch"], q=q))
     assert "fivelink/axes/cmc_ball" in scene.items and "fivelink/axes/cmc_fe" not in scene.items
 
 

@@ -7,7 +7,7 @@ import pytest
 
 import fivelink as fl
 from fivelink.cli import main
-from fivelink.exceptions import DataFileError, InvalidValue, UnknownName
+from fivelink.exceptions import DataFileError, InfeasibleLoad, InvalidValue, UnknownName
 from fivelink.io import load_transfer, palsies, palsy
 from fivelink.problem import build_problem
 from fivelink.resources import data_dir
@@ -110,18 +110,23 @@ def test_shipped_transfers_restore_balance(tendons, paths, task_postures):
         assert tr.recipient == recipient and not tr.donor_is_existing
         pm2 = fl.compile_paths(paths.thumb, apply_transfers(tendons, [tr]))
         p = palsy(pal)
-        impaired = solve(
-            build_problem(
-                paths, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale
-            )
-        )
         repaired = solve(
             build_problem(
                 pm2, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale
             )
         )
         intact = solve(build_problem(paths, task_postures["key-pinch"]))
-        assert repaired.objective < impaired.objective and impaired.objective > intact.objective
+        try:
+            impaired = solve(
+                build_problem(
+                    paths, task_postures["key-pinch"], without=p.remove, pcsa_scale=p.pcsa_scale
+                )
+            )
+        except InfeasibleLoad:  # the palsy cannot hold the pinch at all; the transfer can
+            impaired = None
+        if impaired is not None:
+            assert repaired.objective < impaired.objective
+            assert impaired.objective > intact.objective
         assert repaired.forces[repaired.problem.muscles.index(tr.donor)] > 1.0
 
 

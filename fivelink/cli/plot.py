@@ -27,6 +27,18 @@ def cmd_plot(args) -> int:
         print(f"wrote {args.output}")
         return 0
     skeleton = skeleton_of(args)
+    if args.what == "load-direction":
+        import numpy as np
+
+        from ..report.validation import load_direction_sweep
+
+        posture = io.load_posture(args.posture_name, args.postures, skeleton)
+        pm = compiled_paths(skeleton, io.load_tendons(args.tendons))
+        angles = np.linspace(args.start_deg, args.stop_deg, 181)
+        sweep = load_direction_sweep(pm, posture, angles, parse_load(args.load))
+        plots.plot_load_direction(sweep, path=args.output)
+        print(f"wrote {args.output}")
+        return 0
     if args.what == "moment-arms":
         pm = compiled_paths(skeleton, io.load_tendons(args.tendons))
         muscles = parse_without(args.muscle, pm.names) if args.muscle else None
@@ -47,7 +59,8 @@ def cmd_plot(args) -> int:
 def register(sub) -> None:
     """Add ``plot`` to the subparsers ``sub``."""
     p = sub.add_parser(
-        "plot", help="figures: moment-arms | forces | sensitivity (PNG, SVG or PDF by extension)"
+        "plot",
+        help="figures: moment-arms | forces | sensitivity | load-direction (PNG, SVG or PDF by extension)",
     )
     plot_sub = p.add_subparsers(dest="what", required=True, parser_class=Parser)
     pa = plot_sub.add_parser(
@@ -69,6 +82,17 @@ def register(sub) -> None:
     ps.add_argument("file", help="a file written by fivelink sensitivity --save FILE.nc")
     ps.add_argument("-o", "--output", required=True, help="output file")
     ps.set_defaults(func=cmd_plot)
+    pl = plot_sub.add_parser(
+        "load-direction",
+        help="largest muscle force [N] against the load direction [deg] of a posture",
+    )
+    add_data_options(pl)
+    pl.add_argument("posture_name", metavar="posture", help="a posture with direction_angle_deg")
+    pl.add_argument("--load", default="10", help="load [N] (default 10)")
+    pl.add_argument("--start-deg", type=float, default=-90.0, help="first angle [deg]")
+    pl.add_argument("--stop-deg", type=float, default=180.0, help="last angle [deg]")
+    pl.add_argument("-o", "--output", required=True, help="output file")
+    pl.set_defaults(func=cmd_plot)
     pf = plot_sub.add_parser("forces", help="muscle forces [N] per posture as bars")
     add_data_options(pf)
     add_solve_options(pf)

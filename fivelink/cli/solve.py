@@ -74,8 +74,28 @@ def cmd_compare(args) -> int:
         raise InvalidValue("compare-paper scales the paper's 10 N values: give --load > 0")
     postures = sorted_postures(args, skeleton)
     study = run_study(args, skeleton, postures, load)
-    print(format_comparison(compare_paper(study.of(-1), load)))
+    comparison = compare_paper(study.of(-1), load)
+    print(format_comparison(comparison))
     from ..capacity.strength import strength_table
+    from ..report.validation import format_validation, validate
+
+    sc = study.scenarios[-1]
+    settings = {
+        "without": sc.without,
+        "pcsa_scale": dict(sc.pcsa_scale),
+        "criterion": sc.criterion,
+        "sigma_max": sc.sigma_max,
+        "pcsa_set": sc.pcsa_set,
+    }
+    by_name = {p.name: p for p in postures}
+    print(
+        "\n"
+        + format_validation(
+            validate(
+                study.of(-1), by_name, load, comparison.paper, comparison.threshold_n, **settings
+            )
+        )
+    )
 
     print(
         "\n" + strength_table(study.of(-1)[postures[0].name].paths, {p.name: p for p in postures})

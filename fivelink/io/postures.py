@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -57,11 +58,27 @@ def load_posture(
                         f"the load point is {reach:.0f} mm from the {body}'s joint axis; "
                         f"a thumb bone is 25-50 mm long (limit {MAX_LOAD_REACH_MM:g} mm)",
                     )
+        plane, angle = None, None
+        if lt.has("direction_angle_deg"):
+            if lt.has("direction"):
+                raise lt.fail("direction", "give either direction or direction_angle_deg, not both")
+            e1 = lt.vector("direction_from", unit=True)
+            e2 = lt.vector("direction_toward", unit=True)
+            e2 = e2 - e2.dot(e1) * e1
+            if np.linalg.norm(e2) < 1e-6:
+                raise lt.fail("direction_toward", "must not be parallel to direction_from")
+            plane = (e1, e2 / np.linalg.norm(e2))
+            angle = lt.number("direction_angle_deg") * DEG
+            direction = math.cos(angle) * plane[0] + math.sin(angle) * plane[1]
+        else:
+            direction = lt.vector("direction", unit=True)
         load = Load(
             body=body,
             point=point,
-            direction=lt.vector("direction", unit=True),
+            direction=direction,
             source=lt.str("source"),
+            plane=plane,
+            angle=angle,
         )
     return Posture(
         name=root.name_of_file(),

@@ -111,6 +111,7 @@ def outcome_to_dict(outcome: Outcome) -> dict:
             {j: float(r) for j, r in zip(d.dof_names, d.residual_nmm, strict=True)} if d else {}
         ),
         "error": outcome.reason,
+        "provenance": dict(outcome.provenance or {}),
     }
 
 

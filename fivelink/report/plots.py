@@ -165,3 +165,27 @@ def plot_sensitivity(file, path=None):
     if path is not None:
         fig.savefig(path, dpi=100)
     return fig
+
+
+def plot_load_direction(sweep, path=None):
+    """Largest muscle force [N] and CMC force / load against the load direction [deg]."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.0))
+    ax.plot(sweep.angles_deg, sweep.max_force_n, color="tab:red", label="largest muscle force")
+    ax.set_xlabel("load direction: angle from direction_from toward direction_toward [deg]")
+    ax.set_ylabel(f"largest muscle force [N] (load {sweep.load_n:g} N)")
+    ax.axvline(sweep.chosen_deg, color="0.4", ls="--", lw=1, label="posture file's angle")
+    bad = ~sweep.ok
+    if bad.any():
+        ax.plot(sweep.angles_deg[bad], np.zeros(bad.sum()), "kx", label="cannot be balanced")
+    ax2 = ax.twinx()
+    ax2.plot(sweep.angles_deg, sweep.cmc_ratio, color="tab:blue", label="CMC force / load")
+    ax2.set_ylabel("CMC force / load [-]", color="tab:blue")
+    ax.set_title(f"{sweep.posture}: load direction sweep (default model)")
+    lines = ax.get_legend_handles_labels()
+    lines2 = ax2.get_legend_handles_labels()
+    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], loc="upper left", fontsize=8)
+    fig.tight_layout()
+    if path is not None:
+        save_figure(fig, path)
+    return fig
