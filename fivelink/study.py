@@ -12,6 +12,7 @@ balance, whose ``diagnosis`` names the unbalanced DOFs and the smallest residual
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -237,26 +238,15 @@ def solve_posture(
         criterion=sc.criterion,
         provenance=sc.provenance(),
     )
+    unsolved = functools.partial(
+        Outcome, sc.label, posture.name, problem.load_n, paths, provenance=dict(problem.provenance)
+    )
     try:
         solution = solve(problem, solver)
     except InfeasibleLoad as exc:
-        return Outcome(
-            sc.label,
-            posture.name,
-            problem.load_n,
-            paths,
-            diagnosis=exc,
-            provenance=dict(problem.provenance),
-        )
+        return unsolved(diagnosis=exc)
     except SolverFailed as exc:
-        return Outcome(
-            sc.label,
-            posture.name,
-            problem.load_n,
-            paths,
-            failure=exc,
-            provenance=dict(problem.provenance),
-        )
+        return unsolved(failure=exc)
     return Outcome(
         sc.label, posture.name, problem.load_n, paths, solution, joint_reactions(paths, solution)
     )
