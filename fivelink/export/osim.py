@@ -1,0 +1,434 @@
+"""The thumb as an OpenSim model (``.osim``, OpenSim 4 XML) and the setup files of one posture.
+
+Written as XML directly: OpenSim is not imported (its wheel cannot share a process with
+casadi's); ``tests/opensim`` loads the files in OpenSim itself and compares.
+
+The model:
+
+* Bodies ``trapezium`` (welded to ground), ``cmc_link``, ``metacarpal``, ``mp_link``,
+  ``proximal_phalanx``, ``distal_phalanx``. Every body frame coincides with the trapezium frame
+  at the reference posture, as in fivelink, so control points keep their coordinates. The
+  intermediate links of the two 2-DOF joints are massless (1e-6 kg); the bones carry small
+  masses only so that the multibody system is regular: gravity is off, as fivelink ignores
+  the thumb's weight.
+* Five ``PinJoint`` s, one per hinge, both joint frames at the axis point with z along the axis
+  direction (body-fixed X-Y-Z Euler angles), so each axis is reproduced exactly. Coordinates
+  ``cmc_fe, cmc_aa, mp_fe, mp_aa, ip_fe`` [rad] with fivelink's signs (a positive angle turns
+  the child about the axis direction) and ranges.
+* One ``PathActuator`` per muscle, named as in fivelink. Optimal force = PCSA x 100 N/cm^2
+  (:data:`SIGMA0_N_PER_CM2`): activation = stress / 100 N/cm^2, so OpenSim's static
+  optimization criterion (sum of squared activations) is fivelink's sum of squared stress
+  divided by a constant. A muscle made only of straight A segments is a ``GeometryPath``
+  through its control points (exact). A muscle with B, E, F or W blocks is a
+  ``FunctionBasedPath`` whose length is a ``MultivariatePolynomialFunction`` of the
+  coordinates it crosses, least-squares fitted to fivelink's lengths and moment arms over the
+  joint ranges; its fit errors are printed and written into the model's ``credits``.
+* One reserve ``CoordinateActuator`` per coordinate, optimal force :data:`RESERVE_NM` N·m: so
+  weak that static optimization leaves them near zero (the cross-check checks this).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import InvalidValue
+from ..paths import PathModel, moment_arms_batch
+from ..spec import JOINT_NAMES, PCSA_SETS, Posture, Tendon
+from ..version import __version__
+from .polyfit import PolyFit, fit_length
+
+#: Optimal force per PCSA [N/cm^2]: activation = stress / this.
+SIGMA0_N_PER_CM2 = 100.0
+#: Reserve actuators' optimal force [N·m].
+RESERVE_NM = 1e-4
+#: Fit: samples over the joint ranges (fit, test), the orders tried, the target accuracy.
+N_FIT, N_TEST = 4000, 2000
+ORDERS = (4, 6, 8, 10)
+ARM_TOL_MM = 0.002
+LINK_MASS_KG = 1e-6
+#: Bone masses [kg] (estimates of the order of the thumb's bones; they do not enter a static
+#: analysis without gravity) and a small isotropic inertia [kg m^2].
+BONE_MASS_KG = {
+    "trapezium": 0.005,
+    "metacarpal": 0.015,
+    "proximal_phalanx": 0.008,
+    "distal_phalanx": 0.004,
+}
+INERTIA_PER_KG = 1e-4
+
+
+@dataclass(frozen=True)
+class OsimExport:
+    """An exported model: its XML text and how each muscle's path was written."""
+
+    xml: str
+    fits: dict[str, PolyFit]  # muscles with a FunctionBasedPath
+    path_point_muscles: tuple[str, ...]
+    approximate: tuple[str, ...] = ()  # path points standing in for B/E/F/W blocks
+
+    def fit_report(self) -> str:
+        exact = [m for m in self.path_point_muscles if m not in self.approximate]
+        lines = ["path points (exact): " + ", ".join(exact)]
+        if self.approximate:
+            lines.append(
+                "path points through the control points (straight segments instead of the "
+                "blocks; moment arms approximate): " + ", ".join(self.approximate)
+            )
+        if self.fits:
+            lines.append(
+                "note: OpenSim applies a FunctionBasedPath's tension as joint torques, so its "
+                "JointReaction omits the joint compression of "
+                + ", ".join(self.fits)
+                + " (export with --paths points for reactions)"
+            )
+        for name, f in self.fits.items():
+            coords = ", ".join(JOINT_NAMES[c] for c in f.coordinates)
+            lines.append(
+                f"{name}: polynomial of order {f.order} in ({coords}); length RMS "
+                f"{f.length_rms_mm:.4f} mm, moment arm RMS {f.arm_rms_mm:.4f} mm, "
+                f"worst {f.arm_max_mm:.4f} mm ({N_TEST} test postures)"
+            )
+        return "\n".join(lines)
+
+
+def _euler_xyz(z: np.ndarray) -> tuple[float, float, float]:
+    """Body-fixed X-Y-Z angles of a frame whose z axis is the unit vector ``z``."""
+    ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = ref - ref.dot(z) * z
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    r = np.column_stack([x, y, z])
+    b = math.asin(max(-1.0, min(1.0, r[0, 2])))
+    a = math.atan2(-r[1, 2], r[2, 2])
+    c = math.atan2(-r[0, 1], r[0, 0])
+    return a, b, c
+
+
+def _vec(v) -> str:
+    return " ".join(repr(float(x)) for x in v)
+
+
+def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrib) -> ET.Element:
+    e = ET.SubElement(parent, tag, attrib)
+    if text is not None:
+        e.text = text
+    return e
+
+
+def _offset_frame(frames: ET.Element, name: str, body_path: str, point, euler) -> None:
+    f = _sub(frames, "PhysicalOffsetFrame", name=name)
+    _sub(f, "socket_parent", body_path)
+    _sub(f, "translation", _vec(point))
+    _sub(f, "orientation", _vec(euler))
+
+
+def _body_path(name: str) -> str:
+    return "/ground" if name == "ground" else f"/bodyset/{name}"
+
+
+def _path_points(t: Tendon) -> list[str]:
+    order: list[str] = []
+    for b in t.blocks:
+        order += [p for p in b.points if not order or p != order[-1]]
+    return order
+
+
+def _crossed(arms: np.ndarray, i: int) -> tuple[int, ...]:
+    return tuple(j for j in range(5) if np.abs(arms[:, i, j]).max() > 1e-12)
+
+
+def block_groups(pm: PathModel, t: Tendon) -> list[frozenset[int]]:
+    """Per block, the hinges its length depends on: those between the lowest and the highest
+    body its nodes sit on (hinge k joins body k and body k + 1 in the five-hinge chain)."""
+    body = {p.name: pm.thumb.body_index(p.body) for p in t.points}
+    skel = pm.thumb.skeleton
+    groups = []
+    for b in t.blocks:
+        names = [*b.points, *(x for x in (b.before, b.after) if x), *(b.axis or ())]
+        idx = [body[n] for n in names]
+        if b.kind == "B":
+            assert b.joint is not None
+            idx.append(pm.thumb.body_index(skel.joint(b.joint).parent))
+        groups.append(frozenset(range(min(idx), max(idx))))
+    return groups
+
+
+def fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, PolyFit]:
+    """Length polynomials of the muscles that are not straight lines (see module doc)."""
+    skel = pm.thumb.skeleton
+    rng = np.random.default_rng(seed)
+    q_fit = rng.uniform(skel.lower, skel.upper, size=(N_FIT, 5))
+    q_test = rng.uniform(skel.lower, skel.upper, size=(N_TEST, 5))
+    lf, af = moment_arms_batch(pm, q_fit)
+    lt, at = moment_arms_batch(pm, q_test)
+    fits = {}
+    for i, t in enumerate(pm.tendons):
+        if all(b.kind == "A" for b in t.blocks):
+            continue
+        coords = _crossed(af, i)
+        groups = block_groups(pm, t)
+        best = None
+        for order in ORDERS:
+            f = fit_length(
+                q_fit, lf[:, i], af[:, i], q_test, lt[:, i], at[:, i], coords, order, groups
+            )
+            if best is None or f.arm_max_mm < best.arm_max_mm:
+                best = f
+            if f.arm_max_mm <= ARM_TOL_MM:
+                break
+        assert best is not None
+        fits[t.name] = best
+    return fits
+
+
+#: How muscles with B, E, F or W blocks are written: ``fitted`` (FunctionBasedPath: fivelink's
+#: moment arms to the fit error, but OpenSim applies the tension as generalized forces, so its
+#: JointReaction omits their joint compression) or ``points`` (GeometryPath through the
+#: control points: compression included, moment arms those of straight segments).
+PATH_MODES = ("fitted", "points")
+
+
+def export_osim(
+    pm: PathModel, *, pcsa_set: str = PCSA_SETS[0], paths: str = "fitted", seed: int = 0
+) -> OsimExport:
+    """The OpenSim model of ``pm`` (five-hinge models only), optimal forces from ``pcsa_set``,
+    non-straight muscles written as ``paths`` (:data:`PATH_MODES`)."""
+    skel = pm.thumb.skeleton
+    if pm.thumb.spherical:
+        raise InvalidValue(
+            f"export osim writes five-hinge models; '{skel.name}' has a spherical CMC "
+            "(choose a hinge model, e.g. --model hollister-ruhm)"
+        )
+    if paths not in PATH_MODES:
+        raise InvalidValue(f"unknown path mode '{paths}' (valid: {', '.join(PATH_MODES)})")
+    fits = fit_paths(pm, seed=seed) if paths == "fitted" else {}
+    doc = ET.Element("OpenSimDocument", Version="40600")
+    model = _sub(doc, "Model", name=f"fivelink_{skel.name}")
+    credits = (
+        f"Exported by fivelink {__version__} from model '{skel.name}' ({skel.path}) and tendons "
+        f"{', '.join(t.name for t in pm.tendons)}. Lengths in m, angles in rad. Function-based "
+        "paths are polynomial fits to fivelink's tendon lengths and moment arms over the joint "
+        "ranges (OpenSim's JointReaction omits their joint compression: a FunctionBasedPath "
+        "applies its tension as joint torques): " + "; ".join(
+            f"{n} order {f.order}, length RMS {f.length_rms_mm:.4f} mm, moment arm worst "
+            f"{f.arm_max_mm:.4f} mm"
+            for n, f in fits.items()
+        )
+    )
+    _sub(model, "credits", credits)
+    _sub(
+        model,
+        "publications",
+        "Giurintano DJ, Hollister AM, Buford WL, Thompson DE, Myers LM. A virtual five-link "
+        "model of the thumb. Med Eng Phys 17:297-303, 1995",
+    )
+    _sub(model, "length_units", "meters")
+    _sub(model, "force_units", "N")
+    _sub(model, "gravity", "0 0 0")
+    bodyset = _sub(model, "BodySet", name="bodyset")
+    objs = _sub(bodyset, "objects")
+    for name in pm.thumb.bodies:
+        mass = BONE_MASS_KG.get(name, LINK_MASS_KG)
+        b = _sub(objs, "Body", name=name)
+        _sub(b, "mass", repr(mass))
+        _sub(b, "mass_center", "0 0 0")
+        i = mass * INERTIA_PER_KG
+        _sub(b, "inertia", f"{i!r} {i!r} {i!r} 0 0 0")
+    _sub(bodyset, "groups")
+    jointset = _sub(model, "JointSet", name="jointset")
+    jobjs = _sub(jointset, "objects")
+    weld = _sub(jobjs, "WeldJoint", name="trapezium_weld")
+    _sub(weld, "socket_parent_frame", "ground_offset")
+    _sub(weld, "socket_child_frame", "trapezium_offset")
+    frames = _sub(weld, "frames")
+    _offset_frame(frames, "ground_offset", "/ground", np.zeros(3), (0.0, 0.0, 0.0))
+    _offset_frame(frames, "trapezium_offset", "/bodyset/trapezium", np.zeros(3), (0.0, 0.0, 0.0))
+    for j in skel.joints:
+        e = _euler_xyz(j.direction)
+        pj = _sub(jobjs, "PinJoint", name=f"{j.name}_joint")
+        _sub(pj, "socket_parent_frame", f"{j.parent}_offset")
+        _sub(pj, "socket_child_frame", f"{j.child}_offset")
+        coords = _sub(pj, "coordinates")
+        c = _sub(coords, "Coordinate", name=j.name)
+        _sub(c, "default_value", "0")
+        _sub(c, "range", _vec(j.range))
+        _sub(c, "clamped", "false")
+        frames = _sub(pj, "frames")
+        _offset_frame(frames, f"{j.parent}_offset", _body_path(j.parent), j.point, e)
+        _offset_frame(frames, f"{j.child}_offset", _body_path(j.child), j.point, e)
+    _sub(jointset, "groups")
+    forceset = _sub(model, "ForceSet", name="forceset")
+    fobjs = _sub(forceset, "objects")
+    straight = []
+    joint_of = {j.name: f"{j.name}_joint" for j in skel.joints}
+    for t in pm.tendons:
+        act = _sub(fobjs, "PathActuator", name=t.name)
+        _sub(act, "min_control", "0")
+        _sub(act, "max_control", "10000")
+        if t.name in fits:
+            f = fits[t.name]
+            path = _sub(act, "FunctionBasedPath", name="path")
+            _sub(
+                path,
+                "coordinate_paths",
+                " ".join(
+                    f"/jointset/{joint_of[JOINT_NAMES[c]]}/{JOINT_NAMES[c]}" for c in f.coordinates
+                ),
+            )
+            lf = _sub(path, "length_function")
+            poly = _sub(lf, "MultivariatePolynomialFunction")
+            _sub(poly, "coefficients", _vec(f.coefficients))
+            _sub(poly, "dimension", str(len(f.coordinates)))
+            _sub(poly, "order", str(f.order))
+        else:
+            straight.append(t.name)
+            path = _sub(act, "GeometryPath", name="path")
+            pps = _sub(path, "PathPointSet")
+            pobjs = _sub(pps, "objects")
+            for k, pname in enumerate(_path_points(t)):
+                p = t.point(pname)
+                pp = _sub(pobjs, "PathPoint", name=f"{t.name}_{k}_{pname}")
+                _sub(pp, "socket_parent_frame", _body_path(p.body))
+                _sub(pp, "location", _vec(p.position))
+            _sub(pps, "groups")
+        _sub(act, "optimal_force", repr(t.pcsa[pcsa_set] * 1e4 * SIGMA0_N_PER_CM2))
+    for j in skel.joints:
+        ca = _sub(fobjs, "CoordinateActuator", name=f"reserve_{j.name}")
+        _sub(ca, "min_control", "-10000")
+        _sub(ca, "max_control", "10000")
+        _sub(ca, "coordinate", j.name)
+        _sub(ca, "optimal_force", repr(RESERVE_NM))
+    _sub(forceset, "groups")
+    ET.indent(doc, space="\t")
+    xml = '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode")
+    approx = tuple(
+        t.name for t in pm.tendons if t.name in straight and any(b.kind != "A" for b in t.blocks)
+    )
+    return OsimExport(xml + "\n", fits, tuple(straight), approx)
+
+
+# ------------------------------------------------------------------------- one posture
+
+
+def _write_storage(path: Path, name: str, columns: Sequence[str], rows) -> None:
+    with open(path, "w") as fh:
+        fh.write(f"{name}\nversion=1\nnRows={len(rows)}\nnColumns={len(columns)}\n")
+        fh.write("inDegrees=no\nendheader\n")
+        fh.write("\t".join(columns) + "\n")
+        for r in rows:
+            fh.write("\t".join(f"{v:.15g}" for v in r) + "\n")
+
+
+#: Rows of the constant-posture coordinates file (static optimization's spline filter needs at
+#: least 6) and its time step [s].
+N_ROWS, DT_S = 11, 0.1
+
+
+def surface_joints(pm: PathModel) -> dict[str, str]:
+    """fivelink surface (cmc, mp, ip) -> the OpenSim joint whose reaction is that surface's:
+    the first joint distal of the surface's proximal bone."""
+    skel = pm.thumb.skeleton
+    return {
+        s: next(f"{j.name}_joint" for j in skel.joints if j.parent == skel.surfaces[s].proximal)
+        for s in ("cmc", "mp", "ip")
+    }
+
+
+def write_osim_setup(
+    pm: PathModel,
+    posture: Posture,
+    outdir: Path,
+    *,
+    q: np.ndarray | None = None,
+    load_n: float = 10.0,
+    model_file: str = "thumb.osim",
+) -> list[Path]:
+    """Coordinates (.mot), external load (.xml + .mot), and static optimization and joint
+    reaction setups for ``posture`` in ``outdir``; run them there, in that order:
+    ``opensim-cmd run-tool setup_so.xml`` then ``opensim-cmd run-tool setup_jr.xml`` (joint
+    reaction in its own run, fed the forces static optimization wrote: in one run it would
+    use other forces)."""
+    if posture.load is None:
+        raise InvalidValue(f"posture '{posture.name}' has no load")
+    outdir.mkdir(parents=True, exist_ok=True)
+    q = posture.q if q is None else np.asarray(q, dtype=float)
+    times = [k * DT_S for k in range(N_ROWS)]
+    end = times[-1]
+    written = []
+    coords = outdir / "coordinates.mot"
+    _write_storage(coords, "coordinates", ["time", *JOINT_NAMES], [[t, *q] for t in times])
+    load = posture.load
+    f = load_n * load.direction
+    lmot = outdir / "load.mot"
+    _write_storage(
+        lmot,
+        "load",
+        ["time", "load_vx", "load_vy", "load_vz", "load_px", "load_py", "load_pz"],
+        [[t, *f, *load.point] for t in times],
+    )
+    el = ET.Element("OpenSimDocument", Version="40600")
+    ext = _sub(el, "ExternalLoads", name="external_loads")
+    objs = _sub(ext, "objects")
+    ef = _sub(objs, "ExternalForce", name="load")
+    _sub(ef, "applied_to_body", load.body)
+    _sub(ef, "force_expressed_in_body", load.body)
+    _sub(ef, "point_expressed_in_body", load.body)
+    _sub(ef, "force_identifier", "load_v")
+    _sub(ef, "point_identifier", "load_p")
+    _sub(ef, "data_source_name", "load.mot")
+    _sub(ext, "groups")
+    _sub(ext, "datafile", "load.mot")
+    written += [coords, lmot, _write_xml(el, outdir / "external_loads.xml")]
+    for kind in ("so", "jr"):
+        doc = ET.Element("OpenSimDocument", Version="40600")
+        tool = _sub(doc, "AnalyzeTool", name=f"thumb_{kind}")
+        _sub(tool, "model_file", model_file)
+        _sub(tool, "replace_force_set", "false")
+        _sub(tool, "results_directory", f"results_{kind}")
+        _sub(tool, "output_precision", "12")
+        _sub(tool, "initial_time", "0")
+        _sub(tool, "final_time", repr(end))
+        aset = _sub(tool, "AnalysisSet", name="Analyses")
+        aobjs = _sub(aset, "objects")
+        if kind == "so":
+            a = _sub(aobjs, "StaticOptimization", name="StaticOptimization")
+            _sub(a, "on", "true")
+            _sub(a, "start_time", "0")
+            _sub(a, "end_time", repr(end))
+            _sub(a, "use_model_force_set", "true")
+            _sub(a, "activation_exponent", "2")
+            _sub(a, "use_muscle_physiology", "true")
+            _sub(a, "optimizer_convergence_criterion", "1e-12")
+            _sub(a, "optimizer_max_iterations", "1000")
+        else:
+            joints = surface_joints(pm)
+            a = _sub(aobjs, "JointReaction", name="JointReaction")
+            _sub(a, "on", "true")
+            _sub(a, "start_time", "0")
+            _sub(a, "end_time", repr(end))
+            _sub(a, "forces_file", "results_so/thumb_so_StaticOptimization_force.sto")
+            _sub(a, "joint_names", " ".join(joints.values()))
+            _sub(a, "apply_on_bodies", " ".join("child" for _ in joints))
+            _sub(a, "express_in_frame", " ".join("ground" for _ in joints))
+        _sub(aset, "groups")
+        _sub(tool, "external_loads_file", "external_loads.xml")
+        _sub(tool, "coordinates_file", "coordinates.mot")
+        _sub(tool, "lowpass_cutoff_frequency_for_coordinates", "-1")
+        written.append(_write_xml(doc, outdir / f"setup_{kind}.xml"))
+    return written
+
+
+def _write_xml(root: ET.Element, path: Path) -> Path:
+    ET.indent(root, space="\t")
+    path.write_text(
+        '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    )
+    return path
+
+
