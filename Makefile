@@ -41,6 +41,7 @@ golden: $(BIN)/fivelink
 screenshots: $(BIN)/fivelink
 	mkdir -p docs/screenshots
 	for p in key-pinch screwdriver tip-pinch wide-grasp; do \
-	  $(BIN)/fivelink view $$p --html docs/screenshots/$$p.html --png docs/screenshots/$$p.png; \
+	  $(BIN)/fivelink view $$p --scale-from key-pinch,screwdriver,tip-pinch,wide-grasp \
+	    --png docs/screenshots/$$p.png; \
 	done
 	rm -f docs/screenshots/*.html

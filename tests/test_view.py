@@ -11,15 +11,19 @@ from hypothesis import strategies as st
 
 import fivelink as fl
 from fivelink import run_posture
+from fivelink.colours import FORCE_STOPS
 from fivelink.spec import JOINT_NAMES, MUSCLE_NAMES
 from fivelink.units import MM, N_MM
 from fivelink.view.arrows import apex, make_arrow, nice_scale, rotation_y_to
 from fivelink.view.scene import (
+    BONE_COLOUR,
     FORCE_COLOUR,
     LOAD_COLOUR,
+    MIN_ARROW,
     MOMENT_COLOUR,
     ArrowItem,
-    Polyline,
+    Mesh,
+    Tube,
     build_scene,
 )
 
@@ -91,21 +95,37 @@ def test_scene_paths_and_reaction_directions(paths, result):
         # lengths proportional to magnitude with the stated scale
         length = np.linalg.norm(force.arrow.tip - force.arrow.start) / MM
         assert length == pytest.approx(
-            np.linalg.norm(r.force) / scene.force_scale_n_per_mm, rel=1e-12
+            max(np.linalg.norm(r.force) / scene.force_scale_n_per_mm, MIN_ARROW / MM), rel=1e-12
         )
+        # moments: to scale, but never shorter than MIN_ARROW (the label gives the value)
         mlen = np.linalg.norm(moment.arrow.tip - moment.arrow.start) / MM
         assert mlen == pytest.approx(
-            np.linalg.norm(r.moment) / N_MM / scene.moment_scale_nmm_per_mm, rel=1e-12
+            max(np.linalg.norm(r.moment) / N_MM / scene.moment_scale_nmm_per_mm, MIN_ARROW / MM),
+            rel=1e-12,
         )
+        texts = [lab.text for lab in scene.labels]
+        assert f"{s.upper()} {np.linalg.norm(r.moment) / N_MM:.0f} N·mm" in texts
     load = scene.items["fivelink/load"]
     np.testing.assert_allclose(load.arrow.tip, result.solution.problem.applied.point, atol=1e-12)
-    # tendon paths follow their arcs: more points than control points, inactive ones dim
+    # tendons: tubes along their arcs whose radius grows with force; inactive ones dim;
+    # each labelled with its force
+    tubes = {}
     for m in MUSCLE_NAMES:
-        line = scene.items[f"fivelink/tendons/{m}"]
-        assert isinstance(line, Polyline)
+        tube = scene.items[f"fivelink/tendons/{m}"]
+        assert isinstance(tube, Tube)
         i = result.solution.problem.muscles.index(m)
-        assert (line.opacity < 1.0) == (result.solution.forces[i] <= 1e-6)
+        f = result.solution.forces[i]
+        assert (tube.opacity < 1.0) == (f <= 1e-6)
+        tubes[m] = (f, tube.radius)
+        assert any(lab.text.startswith(f"{m} ") for lab in scene.labels)
+    order = sorted(tubes.values())
+    assert all(r1 <= r2 + 1e-15 for (_, r1), (_, r2) in zip(order, order[1:], strict=False))
     assert len(scene.items["fivelink/tendons/FPL"].points) > 20
+    for j in JOINT_NAMES:  # every hinge axis is labelled
+        assert j in [lab.text for lab in scene.labels]
+    for word in ("volar", "proximal", "radial"):
+        assert f"fivelink/triad/{word}" in scene.items
+    assert scene.colourbar is not None and scene.colourbar.max_n >= result.solution.forces.max()
 
 
 def test_scene_commands_carry_the_paths(paths, result):
@@ -141,6 +161,8 @@ def test_standalone_page_in_headless_chromium(tmp_path, capsys):
     assert (
         "MeshCat.Viewer" in page and "http://" not in page.split("<script>")[0]
     )  # no server, no CDN
+    assert len(page.encode()) < 3_000_000  # meshes, tubes and labels included
+    assert 'id="fivelink-colourbar"' in page and "tendon force [N]" in page
     from PIL import Image
 
     img = np.asarray(Image.open(png).convert("RGB"))
@@ -149,6 +171,93 @@ def test_standalone_page_in_headless_chromium(tmp_path, capsys):
     assert np.mean(np.abs(canvas.astype(int) - canvas[5, -5].astype(int)).sum(axis=-1) > 60) > 0.01
     for colour in (FORCE_COLOUR, MOMENT_COLOUR, LOAD_COLOUR):
         assert _count(canvas, colour) > 150, f"#{colour:06x} missing"
+    # the bones are meshes in the bone colour (lit: within a tolerance)
+    assert _count(canvas, BONE_COLOUR, tol=30) > 2000
+    # the colour bar (bottom right) shows the force map's dark end, and no control panel
+    bar = img[-60:, -280:]
+    assert _count(bar, FORCE_STOPS[-1], tol=30) > 50
+    assert _count(img[:30, -250:], 0x000000, tol=30) < 50  # "Open Controls" is black
+
+
+def test_bone_meshes_and_their_registration(paths, result):
+    from fivelink.view.meshes import THUMB_BONES, bone_meshes, registration_record
+
+    meshes = bone_meshes(paths.thumb.skeleton)
+    assert meshes is not None
+    rec = registration_record()
+    for name, bm in meshes.items():
+        assert len(bm.faces) >= 1000 or name == "radius", name
+        assert bm.faces.max() < len(bm.vertices)
+        if name in THUMB_BONES:
+            # stated bound: the similarity registration to fivelink's landmarks within 3.5 mm
+            assert rec[name]["residual_max_mm"] < 3.5, (name, rec[name])
+    scene = build_scene(result)
+    assert scene.bones == "meshes"
+    for bone in ("metacarpal", "proximal_phalanx", "distal_phalanx", "trapezium"):
+        item = scene.items[f"fivelink/bones/{bone}"]
+        assert isinstance(item, Mesh) and len(item.faces) >= 1000
+    # the metacarpal mesh moves with the metacarpal: its head lies near the MP axis point
+    mc = scene.items["fivelink/bones/metacarpal"].vertices
+    from fivelink.model import body_placements, dof_axes
+
+    pts, _ = dof_axes(paths.thumb, body_placements(paths.thumb, result.solution.problem.q))
+    mp = pts[paths.thumb.dof_names.index("mp_fe")]
+    assert np.linalg.norm(mc - mp, axis=1).min() < 8 * MM
+
+
+def test_a_skeleton_the_meshes_do_not_fit_gets_capsules(paths, result, tmp_path):
+    import dataclasses
+
+    from fivelink.view.meshes import bone_meshes
+
+    skel = paths.thumb.skeleton
+    marks = dict(skel.landmarks)
+    mark = marks["tip"]
+    marks["tip"] = dataclasses.replace(mark, position=mark.position + 5 * MM)
+    moved = dataclasses.replace(skel, landmarks=marks)
+    assert bone_meshes(moved) is None
+
+
+def test_common_scales_make_scenes_comparable(paths):
+    from fivelink.view.scene import common_scales, scales_of
+
+    results = [run_posture(paths, fl.load_posture(n)) for n in ("key-pinch", "wide-grasp")]
+    sc = common_scales(results)
+    for r in results:
+        own = scales_of(r)
+        assert sc.force_n_per_mm >= own.force_n_per_mm
+        assert sc.tendon_max_n >= own.tendon_max_n
+        scene = build_scene(r, sc)
+        assert scene.force_scale_n_per_mm == sc.force_n_per_mm
+        assert scene.colourbar.max_n == sc.tendon_max_n
+
+
+def test_view_scale_from_and_bad_names(tmp_path, capsys):
+    from fivelink.cli import main
+
+    assert (
+        main(
+            ["view", "key-pinch", "--scale-from", "wide-grasp", "--html", str(tmp_path / "a.html")]
+        )
+        == 0
+    )
+    assert "1 mm = 5 N" in capsys.readouterr().out  # wide grasp's larger CMC force sets it
+    assert (
+        main(["view", "key-pinch", "--scale-from", "nope", "--html", str(tmp_path / "a.html")]) == 1
+    )
+    assert "Unknown posture 'nope'" in capsys.readouterr().err
+
+
+def test_tube_mesh_is_a_closed_ring_strip():
+    from fivelink.view.meshcat_ import TUBE_SIDES, tube_mesh
+
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+    verts, faces = tube_mesh(pts, 0.1)
+    assert verts.shape == (3 * TUBE_SIDES, 3) and faces.shape == (2 * 2 * TUBE_SIDES, 3)
+    # every ring vertex is the radius away from its centre
+    for k, c in enumerate(pts):
+        ring = verts[k * TUBE_SIDES : (k + 1) * TUBE_SIDES]
+        np.testing.assert_allclose(np.linalg.norm(ring - c, axis=1), 0.1, rtol=1e-12)
 
 
 def test_live_viewer_prints_its_url():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from .. import io
 from ..exceptions import InvalidValue
 from .args import (
     add_data_options,
@@ -24,9 +25,22 @@ def cmd_view(args) -> int:
         check_output_path(args.png, (".png",), "--png")
     if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds >= 0):
         raise InvalidValue(f"--seconds must be a finite, non-negative number, got {args.seconds}")
-    study, posture, _load = one_posture(args, "view")
+    study, posture, load = one_posture(args, "view")
     outcome = study.of(-1)[posture.name].raise_for_status()
-    scene = build_scene(outcome)
+    scales = None
+    if args.scale_from:
+        from ..view.scene import common_scales
+        from .args import run_study, skeleton_of
+
+        names = [n.strip() for n in args.scale_from.split(",") if n.strip()]
+        skeleton = skeleton_of(args)
+        others = [io.load_posture(n, args.postures, skeleton) for n in names]
+        other = run_study(args, skeleton, others, load).of(-1)
+        bad = [n for n in names if not other[n].ok]
+        if bad:
+            raise InvalidValue(f"--scale-from: {', '.join(bad)} cannot be balanced")
+        scales = common_scales([outcome, *(other[n] for n in names)])
+    scene = build_scene(outcome, scales)
     if args.force_set:
         from ..capacity import DEFAULT_SIGMA_MAX, force_set, tip_space
         from ..view.scene import with_force_set
@@ -35,7 +49,7 @@ def cmd_view(args) -> int:
         fs = force_set(tip_space(outcome.paths, posture, sigma, args.pcsa_set), n_dirs=150)
         scene = with_force_set(scene, fs.vertices, outcome.solved().problem.applied.point)
 
-    scales = (
+    scale_text = (
         f"force arrows 1 mm = {scene.force_scale_n_per_mm:g} N, moment arrows 1 mm = "
         f"{scene.moment_scale_nmm_per_mm:g} N·mm, load 1 mm = {scene.load_scale_n_per_mm:g} N"
     )
@@ -43,14 +57,15 @@ def cmd_view(args) -> int:
         import tempfile
         from pathlib import Path
 
-        html_path = Path(args.html) if args.html else Path(tempfile.mkdtemp()) / "scene.html"
-        viz.write_html(scene, html_path)
         if args.html:
-            print(f"wrote {html_path} ({scales})")
+            viz.write_html(scene, args.html)
+            print(f"wrote {args.html} ({scale_text})")
         if args.png:
             from ..view.browser import screenshot
 
-            print(f"wrote {screenshot(html_path, args.png)}")
+            # the screenshot's page hides meshcat's control panel
+            shot = viz.write_html(scene, Path(tempfile.mkdtemp()) / "scene.html", controls=False)
+            print(f"wrote {screenshot(shot, args.png)}")
         return 0
     vis = viz.show(scene, host=args.host)
     shared = (
@@ -58,7 +73,7 @@ def cmd_view(args) -> int:
         if args.host == "127.0.0.1"
         else f"; shared on {args.host}: anyone who reaches it sees the scene"
     )
-    print(f"meshcat: {vis.url()}   ({scales}{shared})")
+    print(f"meshcat: {vis.url()}   ({scale_text}{shared})")
     if not args.no_browser:
         import webbrowser
 
@@ -100,6 +115,13 @@ def register(sub) -> None:
         "--force-set",
         action="store_true",
         help="draw the feasible tip force set (stress cap --sigma-max, default 35.4 N/cm^2)",
+    )
+    p.add_argument(
+        "--scale-from",
+        default=None,
+        metavar="POSTURES",
+        help="share arrow and colour scales with these postures (comma-separated), so that "
+        "their views compare",
     )
     p.add_argument(
         "--host",

@@ -215,7 +215,8 @@ def export_osim(
         f"{', '.join(t.name for t in pm.tendons)}. Lengths in m, angles in rad. Function-based "
         "paths are polynomial fits to fivelink's tendon lengths and moment arms over the joint "
         "ranges (OpenSim's JointReaction omits their joint compression: a FunctionBasedPath "
-        "applies its tension as joint torques): " + "; ".join(
+        "applies its tension as joint torques): "
+        + "; ".join(
             f"{n} order {f.order}, length RMS {f.length_rms_mm:.4f} mm, moment arm worst "
             f"{f.arm_max_mm:.4f} mm"
             for n, f in fits.items()
@@ -430,5 +431,3 @@ def _write_xml(root: ET.Element, path: Path) -> Path:
         '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     )
     return path
-
-

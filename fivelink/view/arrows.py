@@ -68,9 +68,11 @@ def make_arrow(
     shaft_radius: float = 0.6e-3,
     head_length: float = 4e-3,
     head_radius: float = 1.6e-3,
+    min_length: float = 0.0,
 ) -> Arrow | None:
     """An arrow for ``vector`` drawn from ``start``, ``scale`` length units per unit of the
-    vector (e.g. m per N). Returns None for a zero vector.
+    vector (e.g. m per N), at least ``min_length`` long (a small vector stays readable; its
+    label carries the true value). Returns None for a zero vector.
 
     Heads take at most 40 % of the length (both heads of a double arrow, 60 %).
     """
@@ -80,8 +82,8 @@ def make_arrow(
     if norm == 0.0 or scale <= 0:
         return None
     d = vector / norm
-    length = norm * scale
-    tip = start + vector * scale
+    length = max(norm * scale, min_length)
+    tip = start + d * length
     n_heads = 2 if double else 1
     h = min(head_length, (0.3 if double else 0.4) * length)
     rot = rotation_y_to(d)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..study import Outcome
 from .arrows import rotation_y_to
-from .scene import ArrowItem, Ball, Mesh, Polyline, Scene, Segment, build_scene
+from .scene import ArrowItem, Ball, Label, Mesh, Polyline, Scene, Segment, Tube, build_scene
 
 #: The scene is drawn 10x enlarged (meshcat's default camera frames about a metre).
 DISPLAY_SCALE = 10.0
@@ -44,6 +44,87 @@ def root_transform(scene: Scene) -> np.ndarray:
     t[:3, :3] = DISPLAY_SCALE * rot
     t[:3, 3] = -DISPLAY_SCALE * rot @ scene.centre
     return t
+
+
+#: Label text height in the scene [m] (before DISPLAY_SCALE) and its bitmap's pixel height.
+LABEL_HEIGHT = 3.4e-3
+LABEL_PX = 40
+TUBE_SIDES = 10
+
+
+def tube_mesh(points: np.ndarray, radius: float, sides: int = TUBE_SIDES):
+    """Vertices (n * sides, 3) and faces of a tube of ``radius`` around a polyline (rings in
+    planes normal to the local tangent, frames carried along by parallel transport)."""
+    p = np.asarray(points, dtype=float)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])
+    p = p[keep]
+    if len(p) < 2:
+        p = np.vstack([p, p + 1e-6])
+    t = np.gradient(p, axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(t[0, 0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    n = np.cross(t[0], ref)
+    n /= np.linalg.norm(n)
+    rings = []
+    phis = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    for k in range(len(p)):
+        if k:
+            n = n - n.dot(t[k]) * t[k]
+            n /= np.linalg.norm(n)
+        b = np.cross(t[k], n)
+        rings.append(p[k] + radius * (np.cos(phis)[:, None] * n + np.sin(phis)[:, None] * b))
+    verts = np.vstack(rings)
+    faces = []
+    for k in range(len(p) - 1):
+        for j in range(sides):
+            a, b2 = k * sides + j, k * sides + (j + 1) % sides
+            c, d = a + sides, b2 + sides
+            faces += [(a, b2, d), (a, d, c)]
+    return verts, np.array(faces, dtype=np.int64)
+
+
+def label_png(text: str, colour: int) -> tuple[bytes, float]:
+    """The text as a PNG (transparent background, a white halo) and its aspect ratio."""
+    import io
+
+    from PIL import Image, ImageDraw, ImageFont
+
+    font = ImageFont.load_default(size=int(LABEL_PX * 0.8))
+    box = font.getbbox(text)
+    w, h = box[2] - box[0] + 8, LABEL_PX
+    img = Image.new("RGBA", (w, h), (255, 255, 255, 0))
+    draw = ImageDraw.Draw(img)
+    rgb = ((colour >> 16) & 255, (colour >> 8) & 255, colour & 255, 255)
+    draw.text(
+        (4 - box[0], (h - (box[3] - box[1])) / 2 - box[1]),
+        text,
+        font=font,
+        fill=rgb,
+        stroke_width=3,
+        stroke_fill=(255, 255, 255, 230),
+    )
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    return buf.getvalue(), w / h
+
+
+def _sprite_object(mg, png: bytes):
+    """A camera-facing sprite (three.js Sprite + SpriteMaterial) showing a PNG."""
+    tex = mg.ImageTexture(image=mg.PngImage(png))
+
+    class Sprite(mg.Mesh):
+        _type = "Sprite"
+
+        def lower(self):
+            data = super().lower()
+            for m in data["materials"]:
+                m["type"] = "SpriteMaterial"
+                m["depthTest"] = False
+                m["sizeAttenuation"] = True
+            return data
+
+    mat = mg.MeshBasicMaterial(map=tex, transparent=True)
+    return Sprite(mg.Box([1.0, 1.0, 1e-6]), mat)
 
 
 def _placed(rotation, centre):
@@ -102,6 +183,9 @@ def scene_commands(scene: Scene) -> list:
         elif isinstance(item, Mesh):
             geom = mg.TriangularMeshGeometry(np.asarray(item.vertices), np.asarray(item.faces))
             mesh(name, geom, item.colour, item.opacity)
+        elif isinstance(item, Tube):
+            verts, faces = tube_mesh(item.points, item.radius)
+            mesh(name, mg.TriangularMeshGeometry(verts, faces), item.colour, item.opacity)
         elif isinstance(item, ArrowItem):
             a = item.arrow
             mesh(
@@ -123,6 +207,8 @@ def scene_commands(scene: Scene) -> list:
                     basic=True,
                     transform=head.transform,
                 )
+    for k, label in enumerate(scene.labels):
+        cmds += label_commands(label, f"fivelink/labels/{k}", mc, mg, path)
     cmds.append(
         mc.SetProperty(
             "position", CAMERA_POSITION, Path(("Cameras", "default", "rotated", "<object>"))
@@ -135,28 +221,109 @@ def scene_commands(scene: Scene) -> list:
     return cmds
 
 
+def legend_png(scene: Scene) -> tuple[bytes, float]:
+    """The legend and the tendon colour bar as one PNG (for the live viewer, which has no
+    page to overlay), and its aspect ratio."""
+    import io
+
+    from PIL import Image, ImageDraw, ImageFont
+
+    from ..colours import force_colour
+
+    font = ImageFont.load_default(size=22)
+    bold = ImageFont.load_default(size=24)
+    lines = [(scene.title, None), *scene.legend]
+    width = 40 + max(int(font.getlength(t)) for t, _ in lines) + 40
+    row = 30
+    cb = scene.colourbar
+    height = 16 + row * len(lines) + (90 if cb else 0)
+    img = Image.new("RGBA", (width, height), (255, 255, 255, 225))
+    d = ImageDraw.Draw(img)
+    y = 8
+    for k, (text, colour) in enumerate(lines):
+        if k == 0:
+            d.text((10, y), text, font=bold, fill=(0, 0, 0, 255))
+        else:
+            assert colour is not None
+            d.rectangle([10, y + 4, 30, y + 24], fill=f"#{colour:06x}")
+            d.text((40, y), text, font=font, fill=(20, 20, 20, 255))
+        y += row
+    if cb is not None:
+        d.text((10, y + 4), cb.title, font=font, fill=(20, 20, 20, 255))
+        x0, x1, yb = 10, width - 20, y + 34
+        for x in range(x0, x1):
+            d.line([(x, yb), (x, yb + 18)], fill=f"#{force_colour((x - x0) / (x1 - x0)):06x}")
+        for k in range(5):
+            x = x0 + (x1 - x0) * k / 4
+            d.text((x - 10, yb + 22), f"{cb.max_n * k / 4:g}", font=font, fill=(20, 20, 20, 255))
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    return buf.getvalue(), width / height
+
+
+def legend_commands(scene: Scene, mc, mg, path, height: float = 0.03) -> list:
+    """The legend sprite beside the thumb (live viewer), ``height`` [m] tall."""
+    png, aspect = legend_png(scene)
+    t = np.diag([height * aspect, height, 1.0, 1.0])
+    t[:3, 3] = scene.centre + np.array([0.0, -0.01, -0.075])
+    name = "fivelink/legend"
+    return [mc.SetObject(_sprite_object(mg, png), path=path(name)), mc.SetTransform(t, path(name))]
+
+
+def label_commands(label: Label, name: str, mc, mg, path) -> list:
+    """A text sprite at the label's position (camera-facing, drawn over the geometry)."""
+    png, aspect = label_png(label.text, label.colour)
+    t = np.diag([LABEL_HEIGHT * aspect, LABEL_HEIGHT, 1.0, 1.0])
+    t[:3, 3] = label.position
+    return [mc.SetObject(_sprite_object(mg, png), path=path(name)), mc.SetTransform(t, path(name))]
+
+
 def _packed(cmd) -> str:
     import umsgpack
 
     return base64.b64encode(umsgpack.packb(cmd.lower())).decode("ascii")
 
 
+LEGEND_CSS = """
+#fivelink-legend, #fivelink-colourbar { position:absolute; z-index:10; font-family:sans-serif;
+  font-size:clamp(8px, 1.15vw, 13px); background:rgba(255,255,255,0.88); border-radius:4px;
+  padding:0.5em 0.7em; }
+#fivelink-legend { top:8px; left:8px; max-width:34vw; }
+#fivelink-legend .sw { display:inline-block; width:1em; height:1em; margin-right:0.4em;
+  vertical-align:middle; }
+#fivelink-colourbar { bottom:8px; right:8px; width:max(120px, 22vw); }
+#fivelink-colourbar .bar { height:0.9em; border:1px solid #888; }
+#fivelink-colourbar .ticks { display:flex; justify-content:space-between; }
+"""
+
+
 def _legend_html(scene: Scene) -> str:
     rows = "".join(
-        f'<div><span style="display:inline-block;width:14px;height:14px;margin-right:6px;'
-        f'vertical-align:middle;background:#{colour:06x}"></span>{html.escape(text)}</div>'
+        f'<div><span class="sw" style="background:#{colour:06x}"></span>{html.escape(text)}</div>'
         for text, colour in scene.legend
     )
+    return f'<div id="fivelink-legend"><b>{html.escape(scene.title)}</b>{rows}</div>'
+
+
+def _colourbar_html(scene: Scene) -> str:
+    cb = scene.colourbar
+    if cb is None:
+        return ""
+    stops = ", ".join(f"#{c:06x}" for c in cb.stops)
+    ticks = "".join(f"<span>{cb.max_n * k / 4:g}</span>" for k in range(5))
     return (
-        '<div id="fivelink-legend" style="position:absolute;top:10px;left:10px;padding:8px 10px;'
-        'background:rgba(255,255,255,0.88);font:13px sans-serif;border-radius:4px;z-index:10">'
-        f"<b>{html.escape(scene.title)}</b>{rows}</div>"
+        f'<div id="fivelink-colourbar"><div>{html.escape(cb.title)}</div>'
+        f'<div class="bar" style="background:linear-gradient(to right, {stops})"></div>'
+        f'<div class="ticks">{ticks}</div></div>'
     )
 
 
-def static_html(scene: Scene) -> str:
-    """A self-contained page: the meshcat viewer, the scene and a legend; no server needed."""
+def static_html(scene: Scene, controls: bool = True) -> str:
+    """A self-contained page: the meshcat viewer, the scene, a legend and the tendon colour
+    bar, both scaled with the window; no server needed. ``controls=False`` hides meshcat's
+    "Open Controls" panel (screenshots)."""
     meshcat, *_ = _meshcat()
+    hide = "" if controls else ".dg { display: none !important; }"
     viewer_js = (FsPath(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
     commands = "\n".join(
         f'fetch("data:application/octet-binary;base64,{_packed(c)}").then(r => r.arrayBuffer())'
@@ -166,10 +333,12 @@ def static_html(scene: Scene) -> str:
     return f"""<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>fivelink: {html.escape(scene.title)}</title>
-<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}</style>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+{LEGEND_CSS}{hide}</style>
 </head>
 <body>
 {_legend_html(scene)}
+{_colourbar_html(scene)}
 <div id="meshcat-pane"></div>
 <script>{viewer_js}</script>
 <script>
@@ -181,10 +350,10 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def write_html(scene: Scene, path) -> FsPath:
+def write_html(scene: Scene, path, controls: bool = True) -> FsPath:
     """Write :func:`static_html` to ``path``."""
     path = FsPath(path)
-    path.write_text(static_html(scene), encoding="utf-8")
+    path.write_text(static_html(scene, controls), encoding="utf-8")
     return path
 
 
@@ -199,7 +368,9 @@ def show(scene: Scene, vis=None, host: str = "127.0.0.1"):
         _proc, zmq_url, _web = start(host)
         vis = meshcat.Visualizer(zmq_url=zmq_url)
     vis["fivelink"].delete()
-    for cmd in scene_commands(scene):
+    _, mc, mg, Path = _meshcat()  # noqa: N806
+    legend = legend_commands(scene, mc, mg, lambda n: Path(("meshcat", *n.split("/"))))
+    for cmd in [*scene_commands(scene), *legend]:
         vis.window.send(cmd)
     return vis
 

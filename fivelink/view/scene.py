@@ -1,10 +1,14 @@
 """The 3D scene of a solved posture as plain data: named items in the trapezium frame [m].
 
-Bones as tapered cylinders between their landmarks, the five hinge axes, the tendon paths
-sampled along their blocks (B, E, F arcs, not chords), the load, and the CMC, MP and IP
-reactions (force: single-headed arrow, moment: double-headed arrow). ``viz`` renders it with
-meshcat; tests inspect it directly. Paths are ``fivelink/...`` names, e.g.
-``fivelink/reactions/cmc/force``.
+Bones as meshes (myo-sim's, registered to the default skeleton: :mod:`.meshes`; tapered
+cylinders between their landmarks for skeletons the meshes do not fit), the five hinge axes,
+the tendons as tubes along their blocks (B, E, F, W arcs, not chords) whose radius and colour
+encode force (with a colour bar in N), the load, the CMC, MP and IP reactions (force:
+single-headed arrow, moment: double-headed arrow, drawn at least :data:`MIN_ARROW` long with
+the true value in its label), an orientation triad, and labels for every muscle, hinge axis
+and arrow. ``viz`` renders it with meshcat; tests inspect it directly. Paths are
+``fivelink/...`` names, e.g. ``fivelink/reactions/cmc/force``. Several scenes compare when
+they share one :class:`Scales` (:func:`common_scales`).
 """
 
 from __future__ import annotations
@@ -14,19 +18,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import blocks
+from ..colours import FORCE_STOPS, force_colour, muscle_colour
 from ..model import body_placements, dof_axes, point_in_world
 from ..spec import BALL_DOFS, SURFACE_NAMES
 from ..study import Outcome
 from ..units import MM, N_MM
 from .arrows import Arrow, make_arrow, nice_scale
 
+#: Hinge axes: cool and dark colours, apart from the warm force colour map.
 AXIS_COLOURS = {
-    "cmc_fe": 0xE41A1C,
-    "cmc_aa": 0x377EB8,
-    "mp_fe": 0x4DAF4A,
-    "mp_aa": 0x984EA3,
-    "ip_fe": 0xFF7F00,
+    "cmc_fe": 0x1F4E9C,
+    "cmc_aa": 0x7B3FA0,
+    "mp_fe": 0x0F7B7B,
+    "mp_aa": 0x5B6E2E,
+    "ip_fe": 0x404040,
 }
+TRIAD_COLOUR = 0x303030
+#: Tendon tube radius [m]: thin when idle, up to TUBE_MAX at the colour bar's maximum.
+TUBE_MIN, TUBE_MAX = 0.35 * MM, 1.8 * MM
+#: Shortest drawn reaction arrow [m] (a small moment stays readable; the label has its value).
+MIN_ARROW = 8.0 * MM
 FORCE_COLOUR = 0x00C8FF  #: reaction forces (single-headed)
 MOMENT_COLOUR = 0xFF00C8  #: reaction moments (double-headed)
 LOAD_COLOUR = 0x00E040  #: the applied load
@@ -88,6 +99,70 @@ class Mesh:
 
 
 @dataclass(frozen=True)
+class Tube:
+    """A tube of constant radius along a polyline (a tendon)."""
+
+    points: np.ndarray  # (n, 3) [m]
+    radius: float  # [m]
+    colour: int
+    opacity: float = 1.0
+
+
+@dataclass(frozen=True)
+class Label:
+    """Text at a point of the scene [m], in a colour."""
+
+    text: str
+    position: np.ndarray
+    colour: int
+
+
+@dataclass(frozen=True)
+class ColourBar:
+    """The tendon force colour map from 0 to ``max_n`` [N]."""
+
+    title: str
+    max_n: float
+    stops: tuple[int, ...] = FORCE_STOPS
+
+
+@dataclass(frozen=True)
+class Scales:
+    """What arrow lengths and tendon colours mean: N per mm of reaction force arrow, N·mm
+    per mm of moment arrow, N per mm of load arrow, N at the top of the tendon colour bar."""
+
+    force_n_per_mm: float
+    moment_nmm_per_mm: float
+    load_n_per_mm: float
+    tendon_max_n: float
+
+
+def scales_of(result: Outcome) -> Scales:
+    """The scales one solved posture would choose alone (its largest reaction force and
+    moment about 35 mm long, its load 20 mm, its largest tendon force at the bar's top)."""
+    rx = result.reactions
+    sol = result.solved()
+    return Scales(
+        nice_scale(max(float(np.linalg.norm(r.force)) for r in rx.values()), 35.0),
+        nice_scale(max(float(np.linalg.norm(r.moment)) / N_MM for r in rx.values()), 35.0),
+        nice_scale(max(sol.problem.load_n, 1e-9), 20.0),
+        nice_scale(max(float(sol.forces.max()), 1e-9), 1.0),
+    )
+
+
+def common_scales(results) -> Scales:
+    """One set of scales for several solved postures (the largest of each), so that their
+    scenes compare side by side."""
+    each = [scales_of(r) for r in results]
+    return Scales(
+        max(s.force_n_per_mm for s in each),
+        max(s.moment_nmm_per_mm for s in each),
+        max(s.load_n_per_mm for s in each),
+        max(s.tendon_max_n for s in each),
+    )
+
+
+@dataclass(frozen=True)
 class ArrowItem:
     arrow: Arrow
     colour: int
@@ -105,6 +180,9 @@ class Scene:
     title: str
     legend: tuple[tuple[str, int], ...] = field(default_factory=tuple)
     centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    labels: tuple[Label, ...] = ()
+    colourbar: ColourBar | None = None
+    bones: str = "capsules"  # or "meshes"
 
 
 def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
@@ -140,10 +218,8 @@ def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
 
 
 def _force_colour(fraction: float) -> int:
-    """Yellow (little force) to red (the largest)."""
-    f = min(max(fraction, 0.0), 1.0)
-    r, g, b = 255, int(round(220 * (1 - f))), 0
-    return (r << 16) | (g << 8) | b
+    """The force colour map (light yellow: little force; dark red: the bar's maximum)."""
+    return force_colour(fraction)
 
 
 FORCE_SET_COLOUR = 0x2070FF  #: the feasible tip force set
@@ -167,8 +243,11 @@ def with_force_set(scene: Scene, vertices_n: np.ndarray, at: np.ndarray) -> Scen
     return dataclasses.replace(scene, items=items, legend=legend)
 
 
-def build_scene(result: Outcome) -> Scene:
-    """The scene of a solved posture (see module docstring)."""
+def build_scene(result: Outcome, scales: Scales | None = None) -> Scene:
+    """The scene of a solved posture (see module docstring); ``scales`` shared with other
+    scenes make them comparable (default: this posture's own, :func:`scales_of`)."""
+    from .meshes import bone_meshes
+
     pm = result.paths
     sol = result.solved()
     prob = sol.problem
@@ -177,82 +256,145 @@ def build_scene(result: Outcome) -> Scene:
     placements = body_placements(thumb, prob.q)
     axis_pts, axis_dirs = dof_axes(thumb, placements)
     items: dict[str, object] = {}
+    labels: list[Label] = []
+    sc = scales or scales_of(result)
 
     def lm(name):
         mark = skel.landmarks[name]
         return point_in_world(thumb, placements, mark.body, mark.position)
 
-    for bone, (a, b, ra, rb) in BONES.items():
-        ra, rb = skel.bone_radii.get(bone, (ra, rb))
-        items[f"fivelink/bones/{bone}"] = Segment(lm(a), lm(b), ra, rb, BONE_COLOUR, 0.35)
-    if not thumb.spherical:  # an interposition arthroplasty excises the trapezium
-        items["fivelink/bones/trapezium"] = Ball(
-            lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]),
-            skel.bone_radii.get("trapezium", (7 * MM, 7 * MM))[0],
-            BONE_COLOUR,
-            0.35,
-        )
+    meshes = bone_meshes(skel)
+    if meshes is not None:
+        for name, bm in meshes.items():
+            if thumb.spherical and name == "trapezium":
+                continue  # an interposition arthroplasty excises the trapezium
+            pl = placements[thumb.body_index(bm.body)]
+            local = bm.vertices - thumb.body_origin(bm.body)
+            items[f"fivelink/bones/{name}"] = Mesh(
+                local @ pl.rotation.T + pl.translation,
+                bm.faces,
+                BONE_COLOUR,
+                0.55 if name in ("metacarpal", "proximal_phalanx", "distal_phalanx") else 0.3,
+            )
+    else:
+        for bone, (a, b, ra, rb) in BONES.items():
+            ra, rb = skel.bone_radii.get(bone, (ra, rb))
+            items[f"fivelink/bones/{bone}"] = Segment(lm(a), lm(b), ra, rb, BONE_COLOUR, 0.35)
+        if not thumb.spherical:
+            items["fivelink/bones/trapezium"] = Ball(
+                lm("trapezium_distal_surface") + np.array([0, 6 * MM, 0]),
+                skel.bone_radii.get("trapezium", (7 * MM, 7 * MM))[0],
+                BONE_COLOUR,
+                0.35,
+            )
     for j, name in enumerate(thumb.dof_names):
         if name in BALL_DOFS:
             continue
         half = 18 * MM
+        end = axis_pts[j] + half * axis_dirs[j]
         items[f"fivelink/axes/{name}"] = Polyline(
-            np.array([axis_pts[j] - half * axis_dirs[j], axis_pts[j] + half * axis_dirs[j]]),
-            AXIS_COLOURS[name],
-            1.0,
-            2.0,
+            np.array([axis_pts[j] - half * axis_dirs[j], end]), AXIS_COLOURS[name], 1.0, 2.0
         )
+        labels.append(Label(name, end + 1.5 * MM * axis_dirs[j], AXIS_COLOURS[name]))
     if thumb.spherical:
         items["fivelink/axes/cmc_ball"] = Ball(axis_pts[0], 3 * MM, BALL_COLOUR, 0.8)
+        labels.append(Label("CMC ball centre", axis_pts[0] + 4 * MM, BALL_COLOUR))
     forces = dict(zip(prob.muscles, sol.forces, strict=True))
-    fmax = max(sol.forces.max(), 1e-12)
+    fbar = sc.tendon_max_n
     for tendon in pm.tendons:
         f = forces.get(tendon.name, 0.0)
         pts = tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs)
+        path = f"fivelink/tendons/{tendon.name}"
         if tendon.name in prob.removed:  # paralysed: not "inactive"
-            items[f"fivelink/tendons/{tendon.name}"] = Polyline(pts, PARALYSED_COLOUR, 0.8, 1.0)
+            items[path] = Tube(pts, TUBE_MIN, PARALYSED_COLOUR, 0.8)
+            text = f"{tendon.name} (paralysed)"
         elif f > 1e-6:
-            items[f"fivelink/tendons/{tendon.name}"] = Polyline(
-                pts, _force_colour(f / fmax), 1.0, 1.0 + 4.0 * f / fmax
-            )
+            frac = min(f / fbar, 1.0)
+            items[path] = Tube(pts, TUBE_MIN + (TUBE_MAX - TUBE_MIN) * frac, _force_colour(frac))
+            text = f"{tendon.name} {f:.1f} N"
         else:
-            items[f"fivelink/tendons/{tendon.name}"] = Polyline(pts, INACTIVE_COLOUR, 0.3, 1.0)
-    # scales: the largest reaction force and moment each about 35 mm long
+            items[path] = Tube(pts, TUBE_MIN, INACTIVE_COLOUR, 0.4)
+            text = f"{tendon.name} 0 N"
+        labels.append(
+            Label(
+                text,
+                pts[len(pts) // 2] + np.array([0.0, 0.0, 2.5 * MM]),
+                muscle_colour(tendon.name, pm.names),
+            )
+        )
     rx = result.reactions
-    fscale = nice_scale(max(float(np.linalg.norm(r.force)) for r in rx.values()), 35.0)  # N per mm
-    mscale = nice_scale(
-        max(float(np.linalg.norm(r.moment)) / N_MM for r in rx.values()), 35.0
-    )  # N·mm per mm
-    lscale = nice_scale(max(prob.load_n, 1e-9), 20.0)
     for name in SURFACE_NAMES:
         r = rx[name]
-        fa = make_arrow(r.centre, r.force, MM / fscale, **ARROW_SIZE)  # type: ignore[arg-type]
-        ma = make_arrow(r.centre, r.moment, MM / (mscale * N_MM), double=True, **ARROW_SIZE)  # type: ignore[arg-type]
+        fa = make_arrow(  # type: ignore[arg-type]
+            r.centre, r.force, MM / sc.force_n_per_mm, min_length=MIN_ARROW, **ARROW_SIZE
+        )
+        ma = make_arrow(  # type: ignore[arg-type]
+            r.centre,
+            r.moment,
+            MM / (sc.moment_nmm_per_mm * N_MM),
+            double=True,
+            min_length=MIN_ARROW,
+            **ARROW_SIZE,
+        )
         if fa is not None:
             items[f"fivelink/reactions/{name}/force"] = ArrowItem(fa, FORCE_COLOUR, r.force)
+            labels.append(
+                Label(f"{name.upper()} {np.linalg.norm(r.force):.0f} N", fa.tip, FORCE_COLOUR)
+            )
         if ma is not None:
             items[f"fivelink/reactions/{name}/moment"] = ArrowItem(ma, MOMENT_COLOUR, r.moment)
+            labels.append(
+                Label(
+                    f"{name.upper()} {np.linalg.norm(r.moment) / N_MM:.0f} N·mm",
+                    ma.tip,
+                    MOMENT_COLOUR,
+                )
+            )
     la = prob.applied
+    lscale = sc.load_n_per_mm
     load_arrow = make_arrow(la.point - la.force * MM / lscale, la.force, MM / lscale, **ARROW_SIZE)  # type: ignore[arg-type]
     if load_arrow is not None:
         items["fivelink/load"] = ArrowItem(load_arrow, LOAD_COLOUR, la.force)
+        labels.append(Label(f"load {prob.load_n:g} N", load_arrow.start, LOAD_COLOUR))
+    # orientation triad beside the trapezium: volar (+x), proximal (+y), radial (+z)
+    origin = lm("trapezium_distal_surface") + np.array([-10 * MM, 28 * MM, 22 * MM])
+    for axis, word in zip(np.eye(3), ("volar", "proximal", "radial"), strict=True):
+        arrow = make_arrow(origin, axis, 12 * MM, **ARROW_SIZE)  # type: ignore[arg-type]
+        assert arrow is not None
+        items[f"fivelink/triad/{word}"] = ArrowItem(arrow, TRIAD_COLOUR, axis)
+        labels.append(Label(word, arrow.tip + 1.5 * MM * axis, TRIAD_COLOUR))
     legend = (
         tuple((f"axis {n}", c) for n, c in AXIS_COLOURS.items() if n in thumb.dof_names)
         + ((("spherical CMC centre", BALL_COLOUR),) if thumb.spherical else ())
         + (
-            (f"reaction force (1 mm = {fscale:g} N)", FORCE_COLOUR),
-            (f"reaction moment, double head (1 mm = {mscale:g} N·mm)", MOMENT_COLOUR),
+            (f"reaction force (1 mm = {sc.force_n_per_mm:g} N)", FORCE_COLOUR),
+            (
+                f"reaction moment, double head (1 mm = {sc.moment_nmm_per_mm:g} N·mm; "
+                f"at least {MIN_ARROW / MM:g} mm drawn)",
+                MOMENT_COLOUR,
+            ),
             (f"load {prob.load_n:g} N (1 mm = {lscale:g} N)", LOAD_COLOUR),
             *(
                 ((f"paralysed: {', '.join(prob.removed)}", PARALYSED_COLOUR),)
                 if prob.removed
                 else ()
             ),
-            ("tendon: yellow -> red = more force; grey = inactive", 0xFF6E00),
+            ("tendon: thicker and darker = more force; grey = inactive", FORCE_STOPS[-1]),
         )
     )
     title = f"{prob.posture}, {prob.load_n:g} N load, solver {sol.solver}" + (
         f", {result.scenario}" if result.scenario != "intact" else ""
     )
     centre = lm("mc1_head_surface")
-    return Scene(items, fscale, mscale, lscale, title, legend, centre)
+    return Scene(
+        items,
+        sc.force_n_per_mm,
+        sc.moment_nmm_per_mm,
+        lscale,
+        title,
+        legend,
+        centre,
+        tuple(labels),
+        ColourBar("tendon force [N]", fbar),
+        "meshes" if meshes is not None else "capsules",
+    )
