@@ -91,7 +91,7 @@ def label_png(text: str, colour: int) -> tuple[bytes, float]:
 
     font = ImageFont.load_default(size=int(LABEL_PX * 0.8))
     box = font.getbbox(text)
-    w, h = box[2] - box[0] + 8, LABEL_PX
+    w, h = int(box[2] - box[0]) + 8, LABEL_PX
     img = Image.new("RGBA", (w, h), (255, 255, 255, 0))
     draw = ImageDraw.Draw(img)
     rgb = ((colour >> 16) & 255, (colour >> 8) & 255, colour & 255, 255)
@@ -254,8 +254,8 @@ def legend_png(scene: Scene) -> tuple[bytes, float]:
         for x in range(x0, x1):
             d.line([(x, yb), (x, yb + 18)], fill=f"#{force_colour((x - x0) / (x1 - x0)):06x}")
         for k in range(5):
-            x = x0 + (x1 - x0) * k / 4
-            d.text((x - 10, yb + 22), f"{cb.max_n * k / 4:g}", font=font, fill=(20, 20, 20, 255))
+            xt = x0 + (x1 - x0) * k / 4
+            d.text((xt - 10, yb + 22), f"{cb.max_n * k / 4:g}", font=font, fill=(20, 20, 20, 255))
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return buf.getvalue(), width / height

@@ -243,6 +243,19 @@ def with_force_set(scene: Scene, vertices_n: np.ndarray, at: np.ndarray) -> Scen
     return dataclasses.replace(scene, items=items, legend=legend)
 
 
+def _arrow(start, vector, scale, *, double: bool = False, min_length: float = 0.0):
+    return make_arrow(
+        start,
+        vector,
+        scale,
+        double=double,
+        min_length=min_length,
+        shaft_radius=ARROW_SIZE["shaft_radius"],
+        head_length=ARROW_SIZE["head_length"],
+        head_radius=ARROW_SIZE["head_radius"],
+    )
+
+
 def build_scene(result: Outcome, scales: Scales | None = None) -> Scene:
     """The scene of a solved posture (see module docstring); ``scales`` shared with other
     scenes make them comparable (default: this posture's own, :func:`scales_of`)."""
@@ -325,16 +338,13 @@ def build_scene(result: Outcome, scales: Scales | None = None) -> Scene:
     rx = result.reactions
     for name in SURFACE_NAMES:
         r = rx[name]
-        fa = make_arrow(  # type: ignore[arg-type]
-            r.centre, r.force, MM / sc.force_n_per_mm, min_length=MIN_ARROW, **ARROW_SIZE
-        )
-        ma = make_arrow(  # type: ignore[arg-type]
+        fa = _arrow(r.centre, r.force, MM / sc.force_n_per_mm, min_length=MIN_ARROW)
+        ma = _arrow(
             r.centre,
             r.moment,
             MM / (sc.moment_nmm_per_mm * N_MM),
             double=True,
             min_length=MIN_ARROW,
-            **ARROW_SIZE,
         )
         if fa is not None:
             items[f"fivelink/reactions/{name}/force"] = ArrowItem(fa, FORCE_COLOUR, r.force)
@@ -352,14 +362,14 @@ def build_scene(result: Outcome, scales: Scales | None = None) -> Scene:
             )
     la = prob.applied
     lscale = sc.load_n_per_mm
-    load_arrow = make_arrow(la.point - la.force * MM / lscale, la.force, MM / lscale, **ARROW_SIZE)  # type: ignore[arg-type]
+    load_arrow = _arrow(la.point - la.force * MM / lscale, la.force, MM / lscale)
     if load_arrow is not None:
         items["fivelink/load"] = ArrowItem(load_arrow, LOAD_COLOUR, la.force)
         labels.append(Label(f"load {prob.load_n:g} N", load_arrow.start, LOAD_COLOUR))
     # orientation triad beside the trapezium: volar (+x), proximal (+y), radial (+z)
     origin = lm("trapezium_distal_surface") + np.array([-10 * MM, 28 * MM, 22 * MM])
     for axis, word in zip(np.eye(3), ("volar", "proximal", "radial"), strict=True):
-        arrow = make_arrow(origin, axis, 12 * MM, **ARROW_SIZE)  # type: ignore[arg-type]
+        arrow = _arrow(origin, axis, 12 * MM)
         assert arrow is not None
         items[f"fivelink/triad/{word}"] = ArrowItem(arrow, TRIAD_COLOUR, axis)
         labels.append(Label(word, arrow.tip + 1.5 * MM * axis, TRIAD_COLOUR))
