@@ -10,7 +10,7 @@ $(BIN)/fivelink: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(BIN)/fivelink
 
-.PHONY: report test lint bench bench-opensim golden
+.PHONY: report test lint bench bench-opensim golden notebook
 report: $(BIN)/fivelink
 	$(BIN)/fivelink report
 
@@ -45,3 +45,8 @@ screenshots: $(BIN)/fivelink
 	    --png docs/screenshots/$$p.png; \
 	done
 	rm -f docs/screenshots/*.html
+
+# JupyterLab with the explorer's widgets (the `notebook` extra), on the notebooks.
+notebook: $(BIN)/fivelink
+	$(BIN)/pip install --quiet -e '.[notebook]'
+	$(BIN)/jupyter lab notebooks

@@ -12,6 +12,7 @@ from . import criteria, io, report, study, whatif
 from .batch import STATUS_REASONS, BatchResult, PostureSolver, posture_solver, solve_batch
 from .criteria import CRITERIA, SquaredForce, SquaredStress
 from .exceptions import FivelinkError, InfeasibleLoad, SolverFailed
+from .explore import explore
 from .io import available, load_posture, load_skeleton, load_tendon, load_tendons
 from .model import ThumbModel, axis_pair_geometry, body_placements, build_thumb_model, q_from_angles
 from .paths import (
@@ -55,6 +56,7 @@ __all__ = [
     "PCSA_SETS",
     "SOLVERS",
     "FivelinkError",
+    "explore",
     "InfeasibleLoad",
     "JointReaction",
     "Outcome",

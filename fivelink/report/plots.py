@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..colours import hex_colour, muscle_colour
 from ..paths import PathModel, moment_arms_batch
 from ..spec import JOINT_NAMES
 from ..study import Outcome
@@ -74,7 +75,12 @@ def plot_moment_arms(
     for ax, dof in zip(axes, dofs, strict=True):
         angle, angles, arms = curves[dof]
         for m in names:
-            ax.plot(angles, arms[:, pm.names.index(m)], label=f"{m} ({blocks[m]})")
+            ax.plot(
+                angles,
+                arms[:, pm.names.index(m)],
+                label=f"{m} ({blocks[m]})",
+                color=hex_colour(muscle_colour(m, pm.names)),
+            )
         ax.axhline(0.0, color="0.6", lw=0.8)
         ax.set_xlabel(f"{angle} angle [deg]")
         ax.set_title(f"about {dof}")
@@ -96,10 +102,21 @@ def plot_forces(results: Mapping[str, Outcome], path=None, stress: bool = False)
     fig, ax = plt.subplots(figsize=(10, 4))
     width = 0.8 / max(len(solved), 1)
     x = np.arange(len(pm.names))
+    colours = [hex_colour(muscle_colour(m, pm.names)) for m in pm.names]
+    hatches = ["", "//", "..", "xx", "\\\\", "++"]
     for k, (name, res) in enumerate(solved.items()):
         table = muscle_table(res)
         values = [table[m][1 if stress else 0] for m in pm.names]
-        ax.bar(x + (k - (len(solved) - 1) / 2) * width, values, width, label=name)
+        # the muscle's colour everywhere; postures told apart by hatching
+        ax.bar(
+            x + (k - (len(solved) - 1) / 2) * width,
+            values,
+            width,
+            label=name,
+            color=colours,
+            edgecolor="0.2",
+            hatch=hatches[k % len(hatches)],
+        )
     first = next(iter(results.values()))
     ok = next((r for r in results.values() if r.ok), None)
     removed = set(ok.solved().problem.removed) if ok is not None else set()
