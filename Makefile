@@ -21,6 +21,7 @@ test: $(BIN)/fivelink
 
 bench: $(BIN)/fivelink
 	$(BIN)/python benchmarks/bench_solve.py
+	$(BIN)/python benchmarks/bench_cmc.py
 
 # OpenSim 4.6 in its own venv (its wheel cannot share a process with casadi's).
 OSIM := .venv-opensim

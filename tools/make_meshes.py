@@ -10,7 +10,8 @@ proximal, +z radial). Registration per bone: a similarity transform (rotation, u
 translation; Umeyama 1991) taking MyoArm's landmarks to fivelink's: the bone's proximal and
 distal articular extremes along its long axis (mesh vertices farthest along the joint-to-joint
 line) to fivelink's surface landmarks, and a point 10 mm along the distal joint's flexion axis
-to the same point on fivelink's flexion axis. The carpal bones (trapezium, trapezoid,
+to the same point on fivelink's flexion axis (MyoArm's axis negated: it flexes the thumb in the
+negative sense). The carpal bones (trapezium, trapezoid,
 scaphoid, lunate, capitate, radius, second metacarpal) follow the metacarpal's transform (they
 keep their MyoArm placement relative to MC1 at MyoArm's neutral posture). Decimation: vertex
 clustering on a grid, the cell chosen for about TARGET faces.
@@ -163,7 +164,9 @@ def main(myo: Path) -> None:
         t = (vw - start) @ u
         src_base, src_head = vw[np.argmin(t)], vw[np.argmax(t)]
         joint_at = pos[nxt] if nxt else pos[body]
-        ax_src = axes[myo_axis] / np.linalg.norm(axes[myo_axis])
+        # MyoArm flexes the thumb in the negative sense of its joint axes (ranges mp_flexion
+        # [-45, 40] deg, ip_flexion [-75, 25] deg): its flexion axis is minus fivelink's
+        ax_src = -axes[myo_axis] / np.linalg.norm(axes[myo_axis])
         j = skel.joint(fl_axis)
         dst_base = skel.landmarks[base].position
         dst_head = skel.landmarks[head].position

@@ -1,0 +1,224 @@
+"""The CMC1 model's data and forces: bones, cartilage, ligaments, muscles (see
+``fivelink/data/cmc.toml`` for every number and its source).
+
+Frames: everything in fivelink's trapezium frame [m] (+x volar, +y proximal, +z radial). The
+first metacarpal (with the phalanges, rigid) is a free body whose frame has its origin at its
+centre of mass (the mesh's vertex centroid) and its axes along the trapezium frame's at the
+reference position (the paper: principal axes along the MC1 frame, y its long axis).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache, cached_property
+from pathlib import Path
+
+import numpy as np
+
+from ..io.toml import Table, read_toml
+from ..spec import PCSA_SETS
+from ..tissue import ContactSurface, TriMesh, articular_patch, dilate, log_law
+from ..tissue.contact import ActiveSurface, FoundationLaw, contact_wrench
+from ..tissue.mesh import outward_from_centroid
+from . import muscle as hill
+
+DATA_FILE = Path(__file__).resolve().parent.parent / "data" / "cmc.toml"
+MM = 1e-3
+
+
+@dataclass(frozen=True)
+class Element:
+    """A straight force element from an MC1 point (MC1 frame) to a fixed point (world)."""
+
+    name: str
+    group: str  # the ligament or muscle it belongs to
+    mc1_point: np.ndarray  # [m], MC1 frame (origin at the COM)
+    fixed_point: np.ndarray  # [m], trapezium frame
+    source: str
+
+
+@dataclass(frozen=True, eq=False)
+class CmcModel:
+    """The CMC1 multibody model (build it with :func:`build_cmc_model`).
+
+    Attributes:
+        com_ref: MC1 centre of mass at the reference position [m].
+        mass: [kg]; inertia: principal moments [kg m^2] about the MC1 frame axes.
+        mc1_cartilage: the MC1's articular cartilage surface (MC1 frame), the active contact
+            surface; trapezium: the trapezium's (world), passive.
+        law: the contact law; ligaments, muscles: the force elements.
+        lig_k: per ligament element, CSA / CSA_avg x c [N/m^2].
+        f_max, ia, c1, c2: per muscle element [N], [-], passive law coefficients.
+        meshes: bone meshes (world, reference position) for display.
+    """
+
+    com_ref: np.ndarray
+    mass: float
+    inertia: np.ndarray
+    mc1_cartilage: TriMesh
+    trapezium: ContactSurface
+    law: FoundationLaw
+    ligaments: tuple[Element, ...]
+    lig_k: np.ndarray
+    muscles: tuple[Element, ...]
+    f_max: np.ndarray
+    ia: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    muscle_groups: tuple[str, ...]  # the paper's muscle names, in order of first element
+    meshes: dict[str, TriMesh]
+    data: dict
+
+    @property
+    def elements(self) -> tuple[Element, ...]:
+        return (*self.ligaments, *self.muscles)
+
+    @cached_property
+    def _points(self) -> tuple[np.ndarray, np.ndarray]:
+        return (
+            np.array([e.mc1_point for e in self.elements]),
+            np.array([e.fixed_point for e in self.elements]),
+        )
+
+    @cached_property
+    def muscle_optimal(self) -> np.ndarray:
+        """Muscle element lengths at the reference position [m]: the active force's optimum
+        (see :mod:`fivelink.cmc.muscle`)."""
+        _, _, length = self.lines(np.eye(3), self.com_ref)
+        return length[len(self.ligaments) :]
+
+    @cached_property
+    def _active(self) -> ActiveSurface:
+        return ActiveSurface.of(self.mc1_cartilage)
+
+    def lines(self, rotation: np.ndarray, position: np.ndarray):
+        """World MC1 attachment points (n, 3), unit directions toward the fixed points (n, 3)
+        and lengths (n,) of every element (ligaments first) at a pose."""
+        mc1, b = self._points
+        a = mc1 @ rotation.T + position
+        d = b - a
+        length = np.linalg.norm(d, axis=1)
+        return a, d / length[:, None], length
+
+    def contact(self, rotation: np.ndarray, position: np.ndarray):
+        return contact_wrench(
+            self._active, rotation, position, self.trapezium, self.law, position, sampled=True
+        )
+
+
+def _extreme(vertices: np.ndarray, direction, shift=(0.0, 0.0, 0.0)) -> np.ndarray:
+    d = np.asarray(direction, dtype=float)
+    d /= np.linalg.norm(d)
+    return vertices[np.argmax(vertices @ d)] + np.asarray(shift, dtype=float) * MM
+
+
+def _near(vertices: np.ndarray, other: np.ndarray, within: float) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(other).query(vertices)
+    return vertices[d <= within]
+
+
+@cache
+def build_cmc_model(pcsa_set: str = PCSA_SETS[0]) -> CmcModel:
+    """The model from ``data/cmc.toml``, the myo-sim bones (:mod:`fivelink.view.meshes`) and
+    fivelink's tendons (their lines across the CMC)."""
+    from ..io import load_skeleton, load_tendons
+    from ..view.meshes import bone_meshes
+
+    root = Table(DATA_FILE, read_toml(DATA_FILE))
+    raw = read_toml(DATA_FILE)
+    skel = load_skeleton()
+    bm = bone_meshes(skel)
+    assert bm is not None, "the shipped meshes fit the default skeleton"
+    mesh = {
+        k: outward_from_centroid(TriMesh(bm[k].vertices, bm[k].faces))
+        for k in ("trapezium", "metacarpal", "second_metacarpal")
+    }
+    ct = root.table("contact")
+    within = ct.number("articular_within_mm", positive=True) * MM
+    h = ct.number("cartilage_mm", positive=True) * MM
+    smooth = int(ct.number("smooth"))
+    mc1, trap = mesh["metacarpal"], mesh["trapezium"]
+    com = mc1.vertices.mean(axis=0)
+    mc1_cart = dilate(articular_patch(mc1, trap, within), h, smooth)
+    trap_cart = dilate(articular_patch(trap, mc1, within), h, smooth)
+    body = root.table("body")
+    mass = body.number("mass_g", positive=True) * 1e-3
+    inertia = np.asarray(body.vector("inertia_kg_mm2", 3), dtype=float) * 1e-6
+    # ligaments
+    lt = root.table("ligaments")
+    c_lig = lt.number("c_N_per_mm2", positive=True) * 1e6  # N/m^2
+    csa_avg = lt.number("csa_avg_mm2", positive=True)
+    base = _near(mc1.vertices, trap.vertices, within + 6 * MM)
+    fixed_near = {
+        "trapezium": _near(trap.vertices, mc1.vertices, within + 6 * MM),
+        "second_metacarpal": _near(mesh["second_metacarpal"].vertices, mc1.vertices, 15 * MM),
+    }
+    ligs, lig_k = [], []
+    for e in lt.tables("element"):
+        bone = e.str("fixed_bone", sorted(fixed_near))
+        a = _extreme(base, e.vector("mc1_dir", 3), e.vector("mc1_shift_mm", 3))
+        b = _extreme(fixed_near[bone], e.vector("fixed_dir", 3))
+        name = e.str("name")
+        ligs.append(Element(name, name.split("_")[0], a - com, b, e.str("source")))
+        lig_k.append(e.number("csa_mm2", positive=True) / csa_avg * c_lig)
+    # muscles: fivelink's tendon line across the CMC
+    mt = root.table("muscles")
+    s_max = mt.number("s_max_N_per_mm2", positive=True) * 1e6  # N/m^2
+    at0, at30 = (
+        mt.number("passive_at_zero", positive=True),
+        mt.number("passive_at_30", positive=True),
+    )
+    tendons = {t.name: t for t in load_tendons()}
+    muscles, f_max, ia, groups = [], [], [], []
+    for e in mt.tables("element"):
+        t = tendons[e.str("tendon", sorted(tendons))]
+        pts = [t.point(n) for b in t.blocks for n in b.points]
+        cross = next(
+            k
+            for k in range(len(pts) - 1)
+            if pts[k].body == "trapezium" and pts[k + 1].body != "trapezium"
+        )
+        fixed, moving = pts[cross].position, pts[cross + 1].position
+        n = int(e.number("elements", positive=True))
+        name = e.str("name")
+        groups.append(name)
+        for k in range(n):
+            muscles.append(
+                Element(
+                    f"{name}_{k + 1}" if n > 1 else name,
+                    name,
+                    moving - com,
+                    fixed,
+                    f"fivelink tendon {t.name}: {pts[cross].name} -> {pts[cross + 1].name}; "
+                    + e.str("ia_source"),
+                )
+            )
+            f_max.append(t.pcsa[pcsa_set] * s_max / n)
+            ia.append(e.number("ia", positive=True))
+    c1, c2 = hill.passive_coefficients(np.array(f_max), at0, at30)
+    return CmcModel(
+        com_ref=com,
+        mass=mass,
+        inertia=inertia,
+        mc1_cartilage=TriMesh(mc1_cart.vertices - com, mc1_cart.faces),
+        trapezium=ContactSurface(trap_cart),
+        law=log_law(ct.number("c_N_per_mm3", positive=True) * 1e9, h),
+        ligaments=tuple(ligs),
+        lig_k=np.array(lig_k),
+        muscles=tuple(muscles),
+        f_max=np.array(f_max),
+        ia=np.array(ia),
+        c1=np.asarray(c1),
+        c2=np.asarray(c2),
+        muscle_groups=tuple(groups),
+        meshes={
+            "trapezium": trap,
+            "metacarpal": mc1,
+            "second_metacarpal": mesh["second_metacarpal"],
+            "mc1_cartilage": mc1_cart,
+            "trapezium_cartilage": trap_cart,
+        },
+        data=raw,
+    )

@@ -1,0 +1,493 @@
+"""Start, forward dynamics and the paper's experiments for the CMC1 model.
+
+* :func:`equilibrium_start` (paper eq. 12): the bounded linear least-squares element forces
+  (9 ligament + 11 muscle elements; ligaments >= 0, muscles >= their passive force at zero
+  strain) that balance the contact force and moment at the reference position give the
+  ligaments' rest lengths (eq. 4 inverted) and the muscles' initial strains (eq. 8 inverted);
+  then a static equilibrium search over the 6-DOF pose with all activations zero (a damped
+  settling, then least squares on the net wrench); the remaining force and moment are
+  reported.
+* :func:`simulate`: Newton-Euler of the free MC1 (position, unit quaternion, velocity, body
+  angular velocity), integrated by SciPy's error-controlled ``solve_ivp``: ``RK45`` by default
+  (measured: at the paper's tolerance 5e-5 the system is not stiff: LSODA stays in its
+  non-stiff mode and takes 3.7x longer, Radau 3.5x; all agree to 0.01 deg), or ``LSODA``,
+  ``Radau``, ``BDF`` as asked; the paper: DASSL, 5e-5, maximum step 1e-4 s.
+  Orientation reported as the paper does: x-z-y (intrinsic) Euler angles of the MC1 frame in
+  the trapezium frame, signed so that + is abduction (about x), flexion (about z) and
+  pronation (about y, the volar side turning ulnarly).
+* :func:`single_muscle_table`, :func:`rom`: the paper's experiments (section III);
+  :func:`fixed_axes`: the finite helical axes of the simulated flexion-extension and
+  abduction-adduction beside the five-link model's CMC axes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import InvalidValue
+from . import muscle as hill
+from .model import CmcModel, build_cmc_model
+
+MM = 1e-3
+#: A simulation counts as dislocated once contact is lost with the MC1 centre this far from
+#: its start [mm].
+DISLOCATED_MM = 5.0
+#: Dynamic relaxation of the equilibrium search: damping rate [1/s] and duration [s].
+SETTLE_DAMPING = 300.0
+SETTLE_S = 1.0
+
+
+@dataclass(frozen=True)
+class Start:
+    """The equilibrium start: rest lengths, reference lengths, pose and residual."""
+
+    lig_rest: np.ndarray  # [m]
+    muscle_ref: np.ndarray  # muscle element length at zero passive strain (eq. 8) [m]
+    element_forces: np.ndarray  # eq. 12's solution [N]
+    eq12_residual_n: float  # |A F + w0| of eq. 12 (force rows) [N]
+    rotation: np.ndarray
+    position: np.ndarray
+    residual_force_n: float  # net force on MC1 at the start pose [N]
+    residual_moment_nmm: float  # net moment [N mm]
+    moved_mm: float  # equilibrium search: distance from the reference position
+
+
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _matrix_to_quat(r: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(r).as_quat()
+    return np.array([w, x, y, z])
+
+
+def wrench(
+    model: CmcModel,
+    start: Start | None,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    activation: np.ndarray,
+    *,
+    lig_rest: np.ndarray | None = None,
+    muscle_ref: np.ndarray | None = None,
+):
+    """Net force [N] and moment about the COM [N m] on MC1 (world frame), and the pieces."""
+    contact = model.contact(rotation, position)
+    a, u, length = model.lines(rotation, position)
+    nl = len(model.ligaments)
+    rest = lig_rest if lig_rest is not None else start.lig_rest  # type: ignore[union-attr]
+    ref = muscle_ref if muscle_ref is not None else start.muscle_ref  # type: ignore[union-attr]
+    f_lig = model.lig_k * np.maximum(length[:nl] - rest, 0.0) ** 2
+    strain = length[nl:] / ref - 1.0  # passive strain (eq. 8), from the eq. 12 rest length
+    strain_active = length[nl:] / model.muscle_optimal - 1.0  # from the reference length
+    f_mus = hill.active(strain_active, model.ia, model.f_max, activation) + hill.passive(
+        strain, model.c1, model.c2
+    )
+    tension = np.concatenate([f_lig, f_mus])
+    vec = u * tension[:, None]
+    force = contact.force + vec.sum(axis=0)
+    moment = contact.moment + np.cross(a - position, vec).sum(axis=0)
+    return force, moment, contact, tension
+
+
+_STARTS: dict[int, tuple[CmcModel, Start]] = {}
+
+
+def equilibrium_start(model: CmcModel) -> Start:
+    """Paper eq. 12, then a static equilibrium search (see module docstring); computed once
+    per model."""
+    hit = _STARTS.get(id(model))
+    if hit is None or hit[0] is not model:
+        hit = (model, _start(model))
+        _STARTS[id(model)] = hit
+    return hit[1]
+
+
+def _start(model: CmcModel) -> Start:
+    from scipy.optimize import least_squares, lsq_linear
+
+    r0, p0 = np.eye(3), model.com_ref.copy()
+    c0 = model.contact(r0, p0)
+    a, u, length = model.lines(r0, p0)
+    mat = np.vstack([u.T, np.cross(a - p0, u).T])  # (6, 20)
+    w0 = np.concatenate([c0.force, c0.moment])
+    nl = len(model.ligaments)
+    lower = np.zeros(len(u))
+    lower[nl:] = 1e-3 * model.f_max  # a muscle's passive force is positive at any length
+    sol = lsq_linear(mat, -w0, bounds=(lower, np.inf), method="bvls", tol=1e-12)
+    f = np.maximum(sol.x, lower)
+    lig_rest = length[:nl] - np.sqrt(f[:nl] / model.lig_k)
+    strain0 = hill.strain_for_passive(f[nl:], model.c1, model.c2)
+    muscle_ref = length[nl:] / (1.0 + strain0)
+    eq12 = float(np.linalg.norm((mat @ f + w0)[:3]))
+    zero = np.zeros(len(model.muscles))
+    # static equilibrium: settle the free MC1 with viscous damping (dynamic relaxation) from
+    # the reference position, then polish the pose by least squares on the net wrench
+    from scipy.integrate import solve_ivp
+    from scipy.spatial.transform import Rotation
+
+    def settle_rhs(_t, y):
+        p, rv, v, w = y[0:3], y[3:6], y[6:9], y[9:12]
+        rot = Rotation.from_rotvec(rv).as_matrix()
+        fo, mo, _, _ = wrench(model, None, rot, p, zero, lig_rest=lig_rest, muscle_ref=muscle_ref)
+        # damping ~ critical for the contact's stiffness (an artificial settling, not the model)
+        acc = (fo - SETTLE_DAMPING * model.mass * v) / model.mass
+        dw = (mo - SETTLE_DAMPING * model.inertia.mean() * w) / model.inertia.mean()
+        return np.concatenate([v, w, acc, dw])
+
+    y0 = np.concatenate([p0, np.zeros(9)])
+    settled = solve_ivp(settle_rhs, (0.0, SETTLE_S), y0, method="RK45", rtol=1e-6, atol=1e-10)
+    x0 = np.concatenate([(settled.y[0:3, -1] - p0) / MM, settled.y[3:6, -1]])
+
+    def resid(x):
+        rot = Rotation.from_rotvec(x[3:]).as_matrix()
+        fo, mo, _, _ = wrench(
+            model, None, rot, p0 + x[:3] * MM, zero, lig_rest=lig_rest, muscle_ref=muscle_ref
+        )
+        return np.concatenate([fo, mo / (10 * MM)])  # moments per 10 mm lever, as forces
+
+    ls = least_squares(resid, x0, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000, x_scale="jac")
+    x = ls.x if np.linalg.norm(ls.fun) < np.linalg.norm(resid(x0)) else x0
+    rot = Rotation.from_rotvec(x[3:]).as_matrix()
+    pos = p0 + x[:3] * MM
+    fo, mo, _, _ = wrench(model, None, rot, pos, zero, lig_rest=lig_rest, muscle_ref=muscle_ref)
+    ls_x = x
+    return Start(
+        lig_rest,
+        muscle_ref,
+        f,
+        eq12,
+        rot,
+        pos,
+        float(np.linalg.norm(fo)),
+        float(np.linalg.norm(mo) / MM),
+        float(np.linalg.norm(ls_x[:3])),
+    )
+
+
+def euler_xzy_deg(rotation: np.ndarray) -> tuple[float, float, float]:
+    """(abduction, flexion, pronation) [deg] of an MC1 rotation (see module docstring)."""
+    from scipy.spatial.transform import Rotation
+
+    ax, az, ay = Rotation.from_matrix(rotation).as_euler("XZY", degrees=True)
+    # + about x turns the distal MC1 (-y) ulnarly (-z): adduction; + about z volarly: flexion
+    return float(-ax), float(az), float(ay)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A forward simulation: times [s], MC1 pose per time, the angles, and its cost."""
+
+    t: np.ndarray
+    rotations: np.ndarray  # (n, 3, 3)
+    positions: np.ndarray  # (n, 3) [m], COM in the trapezium frame
+    abduction_deg: np.ndarray
+    flexion_deg: np.ndarray
+    pronation_deg: np.ndarray
+    origin_mm: np.ndarray  # (n, 3): MC1 frame origin (COM) displacement from the start [mm]
+    wall_s: float
+    n_rhs: int
+    method: str
+    activations: Mapping[str, float]
+    contact_force_n: np.ndarray
+    contact_area_mm2: np.ndarray
+
+    @property
+    def dislocated_at(self) -> float | None:
+        """The first output time [s] at which the articular surfaces are out of contact with
+        the MC1 centre more than :data:`DISLOCATED_MM` from its start (None: never)."""
+        off = np.linalg.norm(self.origin_mm, axis=1) > DISLOCATED_MM
+        bad = np.flatnonzero(off & (self.contact_force_n == 0.0))
+        return float(self.t[bad[0]]) if bad.size else None
+
+    @property
+    def intact(self) -> slice:
+        """The samples before a dislocation."""
+        k = self.dislocated_at
+        return slice(None) if k is None else slice(0, int(np.searchsorted(self.t, k)))
+
+    def to_dict(self) -> dict:
+        return {
+            "t_s": self.t.tolist(),
+            "abduction_deg": self.abduction_deg.tolist(),
+            "flexion_deg": self.flexion_deg.tolist(),
+            "pronation_deg": self.pronation_deg.tolist(),
+            "origin_mm": self.origin_mm.tolist(),
+            "contact_force_N": self.contact_force_n.tolist(),
+            "dislocated_at_s": self.dislocated_at,
+            "activations": dict(self.activations),
+            "simulated_s": float(self.t[-1]),
+            "wall_s": self.wall_s,
+            "rhs_evaluations": self.n_rhs,
+            "method": self.method,
+        }
+
+
+def ramp(t0: float, slope: float, top: float = 1.0) -> Callable[[float], float]:
+    """Activation 0 until t0, then rising at ``slope`` [1/s] to ``top``."""
+    return lambda t: min(max((t - t0) * slope, 0.0), top)
+
+
+def simulate(
+    model: CmcModel | None = None,
+    activations: Mapping[str, float | Callable[[float], float]] | None = None,
+    *,
+    t_end: float = 0.5,
+    rtol: float = 5e-5,
+    max_step: float = 1e-3,
+    method: str = "RK45",
+    n_out: int = 51,
+    progress: bool = False,
+) -> Simulation:
+    """Simulate the free MC1 from the equilibrium start. ``activations``: the paper's muscle
+    name (AD, APB, OP, FPB, FPL, EPL, EPB, APL) -> a constant or a function of time [s]; the
+    others stay 0. Default: the paper's ramp (0 at 0.1 s, 3.3 /s) for each named muscle."""
+    from scipy.integrate import solve_ivp
+
+    model = model or build_cmc_model()
+    start = equilibrium_start(model)
+    acts = dict(activations or {})
+    bad = [m for m in acts if m not in model.muscle_groups]
+    if bad:
+        raise InvalidValue(
+            f"unknown CMC muscle {bad[0]!r}; valid: {', '.join(model.muscle_groups)}"
+        )
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise InvalidValue(f"--t-end must be a positive number of seconds, got {t_end}")
+    funcs = {m: (v if callable(v) else (lambda _t, v=float(v): v)) for m, v in acts.items()}
+    idx = {m: [k for k, e in enumerate(model.muscles) if e.group == m] for m in funcs}
+    inv_i = 1.0 / model.inertia
+    counter = [0]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(t_end * 1000), unit="ms", desc="simulated", leave=False)
+        last = [0.0]
+
+    def rhs(t, y):
+        counter[0] += 1
+        if bar is not None and t > last[0]:
+            bar.update(round(t * 1000) - round(last[0] * 1000))
+            last[0] = t
+        p, q, v, w = y[0:3], y[3:7], y[7:10], y[10:13]
+        rot = _quat_to_matrix(q)
+        act = np.zeros(len(model.muscles))
+        for m, f in funcs.items():
+            act[idx[m]] = f(t)
+        force, moment, _, _ = wrench(model, start, rot, p, act)
+        mb = rot.T @ moment
+        iw = model.inertia * w
+        dw = inv_i * (mb - np.cross(w, iw))
+        qn = q / np.linalg.norm(q)
+        qw, qx, qy, qz = qn
+        dq = 0.5 * np.array(
+            [
+                -qx * w[0] - qy * w[1] - qz * w[2],
+                qw * w[0] + qy * w[2] - qz * w[1],
+                qw * w[1] - qx * w[2] + qz * w[0],
+                qw * w[2] + qx * w[1] - qy * w[0],
+            ]
+        )
+        return np.concatenate([v, dq, force / model.mass, dw])
+
+    y0 = np.concatenate([start.position, _matrix_to_quat(start.rotation), np.zeros(6)])
+    t_eval = np.linspace(0.0, t_end, n_out)
+    wall = time.perf_counter()
+    sol = solve_ivp(
+        rhs,
+        (0.0, t_end),
+        y0,
+        method=method,
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=np.concatenate(
+            [np.full(3, rtol * MM), np.full(4, rtol), np.full(3, rtol * MM), np.full(3, rtol)]
+        ),
+        max_step=max_step,
+    )
+    wall = time.perf_counter() - wall
+    if bar is not None:
+        bar.close()
+    if not sol.success:
+        from ..exceptions import FivelinkError
+
+        raise FivelinkError(f"the CMC simulation did not converge: {sol.message}")
+    rots = np.array([_quat_to_matrix(sol.y[3:7, k]) for k in range(sol.y.shape[1])])
+    pos = sol.y[0:3].T
+    ang = np.array([euler_xzy_deg(start.rotation.T @ r) for r in rots])
+    cf, area = [], []
+    for r, p in zip(rots, pos, strict=True):
+        c = model.contact(r, p)
+        cf.append(float(np.linalg.norm(c.force)))
+        area.append(c.area / MM**2)
+    return Simulation(
+        sol.t,
+        rots,
+        pos,
+        ang[:, 0],
+        ang[:, 1],
+        ang[:, 2],
+        (pos - start.position) / MM,
+        wall,
+        counter[0],
+        method,
+        {m: (float(v) if not callable(v) else float(v(t_end))) for m, v in acts.items()},
+        np.array(cf),
+        np.array(area),
+    )
+
+
+def single_muscle_table(model: CmcModel | None = None, **kw) -> list[dict]:
+    """Each muscle alone on the paper's ramp (0 at 0.1 s, 3.3 /s to 1), 0.5 s: the final
+    flexion and abduction and their signs against the paper's statements and the literature."""
+    model = model or build_cmc_model()
+    paper = model.data["single"]["paper"]
+    lit = model.data["single"]["literature"]
+    rows = []
+    for m in model.muscle_groups:
+        s = simulate(model, {m: ramp(0.1, 3.3)}, **kw)
+        k = s.intact
+        fe, aa = float(s.flexion_deg[k][-1]), float(s.abduction_deg[k][-1])
+        rows.append(
+            {
+                "muscle": m,
+                "flexion_deg": fe,
+                "abduction_deg": aa,
+                "pronation_deg": float(s.pronation_deg[k][-1]),
+                "dislocated_at_s": s.dislocated_at,
+                "paper": paper.get(m, {}),
+                "literature": lit.get(m, paper.get(m, {})),
+                "wall_s": s.wall_s,
+            }
+        )
+    return rows
+
+
+def rom(model: CmcModel | None = None, **kw) -> dict:
+    """The paper's range of motion: each group ramped to full activation within 0.3 s, 0.5 s
+    simulated; the largest angle each reaches."""
+    model = model or build_cmc_model()
+    groups = model.data["rom"]["groups"]
+    wall = time.perf_counter()
+    reach = {}
+    sims = {}
+    for g, muscles in groups.items():
+        s = simulate(model, {m: ramp(0.0, 1 / 0.3) for m in muscles}, **kw)
+        sims[g] = s
+        k = s.intact  # up to a dislocation
+        if g == "flexion":
+            reach[g] = float(s.flexion_deg[k].max())
+        elif g == "extension":
+            reach[g] = float(-s.flexion_deg[k].min())
+        elif g == "abduction":
+            reach[g] = float(s.abduction_deg[k].max())
+        else:
+            reach[g] = float(-s.abduction_deg[k].min())
+    out = {
+        "flexion_deg": reach["flexion"],
+        "extension_deg": reach["extension"],
+        "abduction_deg": reach["abduction"],
+        "adduction_deg": reach["adduction"],
+        "fe_range_deg": reach["flexion"] + reach["extension"],
+        "aa_range_deg": reach["abduction"] + reach["adduction"],
+        "simulated_s": float(sum(s.t[-1] for s in sims.values())),
+        "wall_s": time.perf_counter() - wall,
+        "paper_deg": dict(model.data["rom"]["paper_deg"]),
+        "dislocated_at_s": {g: s.dislocated_at for g, s in sims.items()},
+    }
+    out["_sims"] = sims
+    return out
+
+
+def helical_axis(r0, p0, r1, p1):
+    """Finite helical axis of the motion (r0, p0) -> (r1, p1) of a body's COM: unit
+    direction, a point on it [m], the rotation angle [rad] and the slide along it [m]."""
+    from scipy.spatial.transform import Rotation
+
+    rel = r1 @ r0.T
+    rv = Rotation.from_matrix(rel).as_rotvec()
+    angle = float(np.linalg.norm(rv))
+    if angle < 1e-9:
+        return None
+    n = rv / angle
+    d = p1 - rel @ p0  # the displacement of the world origin under the motion
+    slide = float(d @ n)
+    # point c on the axis: (I - rel) c = d - slide n, least squares (rank 2)
+    c = np.linalg.lstsq(np.eye(3) - rel, d - slide * n, rcond=None)[0]
+    c = c - (c @ n) * n
+    return n, c, angle, slide
+
+
+def fixed_axes(model: CmcModel | None = None, sims: Mapping[str, Simulation] | None = None) -> dict:
+    """The simulated flexion-extension and abduction-adduction (the ROM runs) as finite helical
+    axes, against the five-link model's cmc_fe and cmc_aa axes: angle between the directions
+    [deg], distance between the lines [mm], and the translation error [mm] a rotation about the
+    five-link axis by the same angle makes at the MC1 centre of mass along the simulated path."""
+    from ..io import load_skeleton
+
+    model = model or build_cmc_model()
+    sims = sims or rom(model)["_sims"]
+    skel = load_skeleton()
+    out: dict[str, dict | None] = {}
+    for name, (a, b, joint) in {
+        "flexion-extension": ("flexion", "extension", "cmc_fe"),
+        "abduction-adduction": ("abduction", "adduction", "cmc_aa"),
+    }.items():
+        sa, sb = sims[a], sims[b]
+        ia_, ib_ = sa.intact, sb.intact  # before any dislocation
+        ka = int(
+            np.argmax(np.abs((sa.flexion_deg if joint == "cmc_fe" else sa.abduction_deg)[ia_]))
+        )
+        kb = int(
+            np.argmax(np.abs((sb.flexion_deg if joint == "cmc_fe" else sb.abduction_deg)[ib_]))
+        )
+        ax = helical_axis(sb.rotations[kb], sb.positions[kb], sa.rotations[ka], sa.positions[ka])
+        j = skel.joint(joint)
+        if ax is None:
+            out[name] = None
+            continue
+        n, c, angle, slide = ax
+        u = j.direction / np.linalg.norm(j.direction)
+        cos = abs(float(n @ u))
+        w = np.cross(n, u)
+        dist = (
+            abs((j.point - c) @ w) / np.linalg.norm(w)
+            if np.linalg.norm(w) > 1e-9
+            else np.linalg.norm(np.cross(j.point - c, n))
+        )
+        # translation error of the fixed five-link axis along both runs
+        errs = []
+        from scipy.spatial.transform import Rotation
+
+        for s in (sa, sb):
+            k = s.intact
+            for r, p in zip(s.rotations[k], s.positions[k], strict=True):
+                rel = r @ s.rotations[0].T
+                th = float(Rotation.from_matrix(rel).as_rotvec() @ u)
+                rr = Rotation.from_rotvec(th * u).as_matrix()
+                pred = j.point + rr @ (s.positions[0] - j.point)
+                errs.append(np.linalg.norm(pred - p) / MM)
+        out[name] = {
+            "five_link_axis": joint,
+            "angle_between_deg": float(np.degrees(np.arccos(min(cos, 1.0)))),
+            "distance_mm": float(dist / MM),
+            "helical_angle_deg": float(np.degrees(angle)),
+            "helical_slide_mm": float(slide / MM),
+            "translation_error_max_mm": float(max(errs)),
+            "translation_error_rms_mm": float(np.sqrt(np.mean(np.square(errs)))),
+        }
+    return out

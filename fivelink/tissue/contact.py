@@ -1,0 +1,210 @@
+r"""Cartilage contact as an elastic foundation between two triangle surfaces.
+
+One surface is *active*: a spring per face k (area :math:`A_k`, centroid :math:`C_k`, outward
+normal :math:`n_k`). Its penetration :math:`u_k` is the depth of :math:`C_k` below the other
+(*passive*) surface along the reversed normal :math:`-n_k`, taken here as the distance to the
+tangent plane of the passive surface's nearest vertex (exact for a flat or gently curved
+passive surface; a mesh-resolution error otherwise). The spring pushes the active body along
+:math:`-n_k` with the law's force, applied midway into the penetration (paper 000, eq. 1-3):
+
+.. math:: \mathbf F = \sum_k \mathbf m_k F_k(u_k),\qquad
+          \mathbf M = \sum_k (C_k + \tfrac{u_k}{2}\mathbf m_k - o) \times (\mathbf m_k F_k)
+
+(:math:`\mathbf m_k` the passive surface's local outward normal at :math:`C_k`, see below).
+
+Laws (force per face from the penetration u [m] and the area A [m^2]):
+
+* :func:`log_law` (paper 000, eq. 1): :math:`F = -c A \ln(1 - u / 2h)`, c = 1 N/mm^3, h the
+  cartilage thickness (both layers together are 2h; u -> 2h is rigid). As printed, eq. 1 is a
+  force per length (N/mm^3 x mm^2); evaluated in the paper's units it is a force in N with
+  areas in mm^2, i.e. :math:`F = -c A L \ln(1 - u/2h)` with L = 1 mm, which is what fivelink
+  computes (a pressure scale c L = 1 MPa).
+* :func:`linear_law` (Blankevoort, paper 002 eq. 1-4): :math:`\sigma = S u / t`,
+  :math:`S = (1 - \nu) E / ((1 + \nu)(1 - 2\nu))`, :math:`F = \sigma A` (t: the cartilage
+  thickness both layers together).
+
+No friction (paper 000: articular friction 0.001-0.03 or negligible).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .mesh import TriMesh
+
+FoundationLaw = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+#: The length eq. 1's units imply (see module docstring) [m].
+LOG_LAW_LENGTH = 1e-3
+
+
+def log_law(c: float, h: float) -> FoundationLaw:
+    """Paper 000 eq. 1: c [N/m^3], h [m] (one layer's thickness)."""
+
+    def law(u: np.ndarray, area: np.ndarray) -> np.ndarray:
+        x = np.clip(u / (2.0 * h), 0.0, 1.0 - 1e-9)
+        return -c * LOG_LAW_LENGTH * area * np.log1p(-x)
+
+    return law
+
+
+def linear_law(stiffness_pa: float, thickness: float) -> FoundationLaw:
+    """Blankevoort: sigma = S u / t; S [Pa] the aggregate modulus, t [m] the thickness."""
+
+    def law(u: np.ndarray, area: np.ndarray) -> np.ndarray:
+        return stiffness_pa * np.maximum(u, 0.0) / thickness * area
+
+    return law
+
+
+@dataclass(frozen=True)
+class GridField:
+    """Depth, normal (3) and fade sampled on a regular grid (origin, spacing, counts);
+    :meth:`at` interpolates trilinearly (continuous; outside the grid: no contact)."""
+
+    origin: np.ndarray
+    spacing: float
+    counts: np.ndarray
+    values: np.ndarray  # (nx, ny, nz, 5)
+
+    def at(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = (points - self.origin) / self.spacing
+        i = np.floor(g).astype(int)
+        inside = np.all((i >= 0) & (i < self.counts - 1), axis=1)
+        i = np.clip(i, 0, self.counts - 2)
+        t = np.clip(g - i, 0.0, 1.0)
+        v = self.values
+        out = np.zeros((len(points), 5))
+        for dx in (0, 1):
+            wx = t[:, 0] if dx else 1.0 - t[:, 0]
+            for dy in (0, 1):
+                wy = t[:, 1] if dy else 1.0 - t[:, 1]
+                for dz in (0, 1):
+                    wz = t[:, 2] if dz else 1.0 - t[:, 2]
+                    out += (wx * wy * wz)[:, None] * v[i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz]
+        nrm = out[:, 1:4]
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+        fade = np.where(inside, out[:, 4], 0.0)
+        return out[:, 0], nrm, fade
+
+
+#: The sampled field's spacing and margin around the surface [m].
+GRID_SPACING = 0.3e-3
+GRID_MARGIN = 3.0e-3
+#: Radius of the passive surface's local plane [m] and the neighbours searched.
+KERNEL_RADIUS = 1.5e-3
+KERNEL_K = 16
+
+
+@dataclass
+class ContactSurface:
+    """A passive surface with its neighbour search prepared (in its body frame)."""
+
+    mesh: TriMesh
+    radius: float = KERNEL_RADIUS
+    _tree: object = field(init=False, repr=False)
+    _normals: np.ndarray = field(init=False, repr=False)
+    _grid: GridField | None = field(init=False, repr=False, default=None)
+
+    def __post_init__(self) -> None:
+        from scipy.spatial import cKDTree
+
+        self._tree = cKDTree(self.mesh.vertices)
+        self._normals = self.mesh.vertex_normals
+
+    def local(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For points in this surface's frame: signed depth [m] below the local plane (> 0
+        inside), the plane's unit normal (outward), and a weight in [0, 1] that fades the
+        contact out smoothly at the patch's rim (the kernel weights' sum, capped at 1)."""
+        k = min(KERNEL_K, len(self.mesh.vertices))
+        d, j = self._tree.query(points, k=k)  # type: ignore[attr-defined]
+        w = np.clip(1.0 - (d / self.radius) ** 2, 0.0, None) ** 3
+        total = w.sum(axis=1)
+        safe = np.where(total > 0, total, 1.0)
+        p = np.einsum("nk,nkd->nd", w, self.mesh.vertices[j]) / safe[:, None]
+        nrm = np.einsum("nk,nkd->nd", w, self._normals[j])
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+        depth = -np.einsum("ij,ij->i", points - p, nrm)
+        return depth, nrm, np.minimum(total, 1.0)
+
+    def sampled(self, spacing: float = GRID_SPACING, margin: float = GRID_MARGIN) -> GridField:
+        """The local depth, normal and fade on a regular grid around the surface, for fast
+        trilinear look-ups (:class:`GridField`); computed once."""
+        if self._grid is None:
+            lo = self.mesh.vertices.min(axis=0) - margin
+            hi = self.mesh.vertices.max(axis=0) + margin
+            n = np.ceil((hi - lo) / spacing).astype(int) + 1
+            axes = [lo[k] + spacing * np.arange(n[k]) for k in range(3)]
+            pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+            depth, nrm, fade = self.local(pts)
+            values = np.concatenate([depth[:, None], nrm, fade[:, None]], axis=1)
+            self._grid = GridField(lo, spacing, n, values.reshape(*n, 5))
+        return self._grid
+
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        """Signed depth [m] below the surface (-inf where no vertex lies within the kernel)."""
+        depth, _, fade = self.local(points)
+        return np.where(fade > 0, depth, -np.inf)
+
+
+@dataclass(frozen=True)
+class ContactResult:
+    force: np.ndarray  # on the active body [N], passive frame
+    moment: np.ndarray  # about ``about`` [N m], passive frame
+    area: float  # faces in contact [m^2]
+    max_depth: float  # [m]
+    pressure: np.ndarray  # per active face [Pa] (0 out of contact)
+
+
+@dataclass(frozen=True)
+class ActiveSurface:
+    """An active surface's face centroids, unit normals and areas (its body frame), computed
+    once."""
+
+    centroids: np.ndarray
+    normals: np.ndarray
+    areas: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: TriMesh) -> ActiveSurface:
+        return cls(mesh.centroids, mesh.face_normals, mesh.areas)
+
+
+def contact_wrench(
+    active: TriMesh | ActiveSurface,
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    passive: ContactSurface,
+    law: FoundationLaw,
+    about: np.ndarray,
+    *,
+    sampled: bool = False,
+) -> ContactResult:
+    """The contact force and moment on the active body, with ``active`` given in its own body
+    frame and placed by (rotation, translation) in the passive surface's frame.
+    ``sampled``: look the passive surface up in its sampled grid (:meth:`ContactSurface.sampled`,
+    trilinear, ~10x faster; differs from the direct kernel by the grid's interpolation)."""
+    surf = active if isinstance(active, ActiveSurface) else ActiveSurface.of(active)
+    c = surf.centroids @ rotation.T + translation
+    n = surf.normals @ rotation.T
+    area = surf.areas
+    u, m, fade = passive.sampled().at(c) if sampled else passive.local(c)
+    # only the active surface's faces that look at the passive surface spring
+    on = (u > 0.0) & (fade > 0.0) & (np.einsum("ij,ij->i", n, m) < 0.0)
+    f = np.zeros(len(u))
+    f[on] = law(u[on], area[on]) * fade[on]
+    vec = m * f[:, None]  # along the passive surface's local normal: a conservative pair
+    at = c + 0.5 * np.maximum(u, 0.0)[:, None] * m
+    force = vec.sum(axis=0)
+    moment = np.cross(at - about, vec).sum(axis=0)
+    return ContactResult(
+        force,
+        moment,
+        float(area[on].sum()),
+        float(u.max() if len(u) else 0.0),
+        np.where(on, f / np.maximum(area, 1e-300), 0.0),
+    )

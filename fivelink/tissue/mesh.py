@@ -1,0 +1,105 @@
+"""Triangle meshes for the soft-tissue elements: areas, face and vertex normals, the articular
+patch of a bone facing another, and a cartilage layer grown along the vertex normals."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TriMesh:
+    """Vertices (n, 3) [m] and faces (k, 3), outward-oriented (counter-clockwise seen from
+    outside); :func:`oriented` makes them so."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    @property
+    def centroids(self) -> np.ndarray:
+        return self.vertices[self.faces].mean(axis=1)
+
+    @property
+    def face_normals_scaled(self) -> np.ndarray:
+        v = self.vertices[self.faces]
+        return 0.5 * np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+
+    @property
+    def areas(self) -> np.ndarray:
+        return np.linalg.norm(self.face_normals_scaled, axis=1)
+
+    @property
+    def face_normals(self) -> np.ndarray:
+        n = self.face_normals_scaled
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+    @property
+    def vertex_normals(self) -> np.ndarray:
+        acc = np.zeros_like(self.vertices)
+        fn = self.face_normals_scaled
+        for k in range(3):
+            np.add.at(acc, self.faces[:, k], fn)
+        return acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-300)
+
+    def transformed(self, rotation: np.ndarray, translation: np.ndarray) -> TriMesh:
+        return TriMesh(self.vertices @ rotation.T + translation, self.faces)
+
+
+def oriented(mesh: TriMesh) -> TriMesh:
+    """The mesh with its faces turned outward (a closed bone surface: the signed volume is
+    positive when the normals point out)."""
+    v = mesh.vertices[mesh.faces]
+    volume = np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0
+    return mesh if volume >= 0 else TriMesh(mesh.vertices, mesh.faces[:, ::-1].copy())
+
+
+def outward_from_centroid(mesh: TriMesh) -> TriMesh:
+    """Every face turned so that its normal points away from the mesh's vertex centroid: a
+    robust orientation for bone surfaces (the decimated meshes' winding is not consistent),
+    right wherever the surface is seen from its centroid, as the articular ends are."""
+    c = mesh.vertices.mean(axis=0)
+    flip = np.einsum("ij,ij->i", mesh.face_normals_scaled, mesh.centroids - c) < 0
+    faces = mesh.faces.copy()
+    faces[flip] = faces[flip][:, ::-1]
+    return TriMesh(mesh.vertices, faces)
+
+
+def articular_patch(mesh: TriMesh, other: TriMesh, within: float) -> TriMesh:
+    """The faces of ``mesh`` whose three vertices lie within ``within`` [m] of ``other``
+    (the articulating area at the reference position), re-indexed."""
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(other.vertices).query(mesh.vertices)
+    near = d <= within
+    keep = near[mesh.faces].all(axis=1)
+    faces = mesh.faces[keep]
+    used = np.unique(faces)
+    remap = -np.ones(len(mesh.vertices), dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    return TriMesh(mesh.vertices[used], remap[faces])
+
+
+def dilate(mesh: TriMesh, thickness: float, smooth: int = 3) -> TriMesh:
+    """The surface moved ``thickness`` [m] out along the vertex normals (a cartilage layer of
+    uniform thickness), then Laplacian-smoothed ``smooth`` times (boundary kept)."""
+    v = mesh.vertices + thickness * mesh.vertex_normals
+    n = len(v)
+    nbrs: list[set[int]] = [set() for _ in range(n)]
+    for a, b, c in mesh.faces:
+        nbrs[a] |= {b, c}
+        nbrs[b] |= {a, c}
+        nbrs[c] |= {a, b}
+    edges: dict[tuple[int, int], int] = {}
+    for f in mesh.faces:
+        for i, j in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
+            key = (min(i, j), max(i, j))
+            edges[key] = edges.get(key, 0) + 1
+    boundary = {i for e, k in edges.items() if k == 1 for i in e}
+    for _ in range(smooth):
+        new = v.copy()
+        for i in range(n):
+            if i not in boundary and nbrs[i]:
+                new[i] = 0.5 * v[i] + 0.5 * v[list(nbrs[i])].mean(axis=0)
+        v = new
+    return TriMesh(v, mesh.faces)

@@ -1,0 +1,87 @@
+"""The CMC1 sliding-surface model (paper 000): Hill curves, the equilibrium start, rest
+without activation, integrator agreement, determinism and the command line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from fivelink.cli import main
+from fivelink.cmc import build_cmc_model, equilibrium_start, simulate
+from fivelink.cmc import muscle as hill
+from fivelink.cmc.sim import ramp
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_cmc_model()
+
+
+def test_hill_curves_at_their_defining_points():
+    fmax, ia = 60.0, 0.25
+    assert hill.active(0.0, ia, fmax, 0.7) == pytest.approx(42.0)
+    assert hill.active(0.353 * ia, ia, fmax, 1.0) == pytest.approx(fmax / np.e)
+    c1, c2 = hill.passive_coefficients(fmax)
+    assert hill.passive(0.0, c1, c2) == pytest.approx(0.065 * fmax)
+    assert hill.passive(0.3, c1, c2) == pytest.approx(0.87 * fmax)
+    assert hill.strain_for_passive(hill.passive(0.12, c1, c2), c1, c2) == pytest.approx(0.12)
+    # the equation as printed peaks at 1 / (1.963 - 1 / ia) - 1, far from the rest length
+    ia = 0.65
+    peak = 1 / (1.963 - 1 / ia) - 1
+    assert hill.active_printed(peak, ia) == pytest.approx(1.0)
+    assert peak > 1.0 and hill.active_printed(0.0, ia) < 1e-6
+
+
+def test_model_counts_and_sources(model):
+    assert len(model.ligaments) == 9 and len(model.muscles) == 11  # the paper's 9 and 11
+    assert {e.group for e in model.ligaments} == {
+        "sAOL",
+        "dAOL",
+        "UCL",
+        "dIML",
+        "pIML",
+        "POL",
+        "DRL",
+    }
+    assert model.muscle_groups == ("AD", "APB", "OP", "FPB", "FPL", "EPL", "EPB", "APL")
+    assert model.mass == pytest.approx(0.027)
+    assert all(e.source for e in model.elements)
+
+
+def test_equilibrium_start_residual(model):
+    start = equilibrium_start(model)
+    assert start.residual_force_n < 1e-8 and start.residual_moment_nmm < 1e-8
+
+
+def test_without_activation_the_mc1_stays(model):
+    sim = simulate(model, {}, t_end=0.2)
+    assert np.abs(sim.origin_mm).max() < 1e-6
+    assert max(np.abs(sim.flexion_deg).max(), np.abs(sim.abduction_deg).max()) < 1e-6
+
+
+def test_two_integrators_and_tolerances_agree_and_runs_repeat(model):
+    acts = {"EPL": ramp(0.1, 3.3)}
+    a = simulate(model, acts, t_end=0.3, method="RK45")
+    b = simulate(model, acts, t_end=0.3, method="Radau", rtol=1e-6)
+    for key in ("flexion_deg", "abduction_deg", "pronation_deg"):
+        np.testing.assert_allclose(getattr(a, key), getattr(b, key), atol=0.05)
+    np.testing.assert_allclose(a.origin_mm, b.origin_mm, atol=0.02)
+    again = simulate(model, acts, t_end=0.3, method="RK45")
+    assert np.array_equal(again.flexion_deg, a.flexion_deg)  # deterministic
+    assert abs(a.flexion_deg[-1]) > 1.0  # EPL moves the MC1
+
+
+def test_cmc_simulate_json_and_errors(capsys):
+    assert main(["cmc", "simulate", "--t-end", "0.05", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("t_s", "abduction_deg", "flexion_deg", "pronation_deg", "origin_mm"):
+        assert key in doc
+    assert doc["activations"] == {} and max(map(abs, doc["flexion_deg"])) < 1e-6
+    assert main(["cmc", "simulate", "--activate", "XYZ=1"]) == 1
+    assert "unknown CMC muscle 'XYZ'" in capsys.readouterr().err
+    assert main(["cmc", "simulate", "--activate", "FPL=2"]) == 1
+    assert "must be 0 to 1" in capsys.readouterr().err
+    assert main(["cmc", "simulate", "--t-end", "-1"]) == 1
+    assert "--t-end" in capsys.readouterr().err
