@@ -192,40 +192,19 @@ def explore(
         posture = load_posture(posture, skeleton=skel)
     assert posture.load is not None
     az, el = angles_from_direction(posture.load.direction)
-    controls: dict = {}
-    for j, (lo, hi) in zip(JOINT_NAMES, zip(skel.lower, skel.upper, strict=True), strict=True):
-        controls[j] = w.FloatSlider(
-            value=posture.angles[j] / DEG,
-            min=lo / DEG,
-            max=hi / DEG,
-            step=1.0,
-            description=f"{j} [deg]",
-            continuous_update=False,
+
+    def slider(value, lo, hi, step, text):
+        return w.FloatSlider(
+            value=value, min=lo, max=hi, step=step, description=text, continuous_update=False
         )
-    controls["load"] = w.FloatSlider(
-        value=10.0,
-        min=0.0,
-        max=100.0,
-        step=1.0,
-        description="load [N]",
-        continuous_update=False,
-    )
-    controls["azimuth"] = w.FloatSlider(
-        value=az,
-        min=-180.0,
-        max=180.0,
-        step=5.0,
-        description="load az [deg]",
-        continuous_update=False,
-    )
-    controls["elevation"] = w.FloatSlider(
-        value=el,
-        min=-90.0,
-        max=90.0,
-        step=5.0,
-        description="load el [deg]",
-        continuous_update=False,
-    )
+
+    controls: dict = {
+        j: slider(posture.angles[j] / DEG, lo / DEG, hi / DEG, 1.0, f"{j} [deg]")
+        for j, lo, hi in zip(JOINT_NAMES, skel.lower, skel.upper, strict=True)
+    }
+    controls["load"] = slider(10.0, 0.0, 100.0, 1.0, "load [N]")
+    controls["azimuth"] = slider(az, -180.0, 180.0, 5.0, "load az [deg]")
+    controls["elevation"] = slider(el, -90.0, 90.0, 5.0, "load el [deg]")
     controls["solver"] = w.Dropdown(options=list(BACKENDS), value="exact", description="solver")
     controls["criterion"] = w.Dropdown(
         options=list(CRITERIA), value="squared-stress", description="criterion"
