@@ -26,9 +26,10 @@ def cmd_export(args) -> int:
         check_output_path(args.output, (".osim",), "-o")
         pm = compiled_paths(skeleton, io.load_tendons(args.tendons))
         exp = export_osim(pm, pcsa_set=args.pcsa_set, paths=args.paths)
-        Path(args.output).write_text(exp.xml)
+        files = exp.write(args.output)
         print(exp.fit_report())
-        print(f"wrote {args.output}")
+        extra = f" and {len(files) - 1} bone meshes in {files[1].parent}" if len(files) > 1 else ""
+        print(f"wrote {args.output}{extra}")
         return 0
     out = Path(args.output)
     if out.exists() and not out.is_dir():
@@ -40,7 +41,7 @@ def cmd_export(args) -> int:
     assert posture is not None  # the positional posture is required
     exp = export_osim(pm, pcsa_set=args.pcsa_set, paths=args.paths)
     out.mkdir(exist_ok=True)
-    (out / "thumb.osim").write_text(exp.xml)
+    exp.write(out / "thumb.osim")
     files = write_osim_setup(pm, posture, out, q=q, load_n=parse_load(args.load))
     print(exp.fit_report())
     print(f"wrote {out / 'thumb.osim'}, " + ", ".join(str(f) for f in files))

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +71,20 @@ class OsimExport:
     fits: dict[str, PolyFit]  # muscles with a FunctionBasedPath
     path_point_muscles: tuple[str, ...]
     approximate: tuple[str, ...] = ()  # path points standing in for B/E/F/W blocks
+    meshes: dict[str, bytes] = field(default_factory=dict)  # relative path -> binary STL
+
+    def write(self, path) -> list[Path]:
+        """Write the model to ``path`` and its bone meshes beside it (the relative paths the
+        model names); returns the files written."""
+        path = Path(path)
+        path.write_text(self.xml)
+        out = [path]
+        for rel, data in self.meshes.items():
+            f = path.parent / rel
+            f.parent.mkdir(parents=True, exist_ok=True)
+            f.write_bytes(data)
+            out.append(f)
+        return out
 
     def fit_report(self) -> str:
         exact = [m for m in self.path_point_muscles if m not in self.approximate]
@@ -194,11 +208,36 @@ def fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, PolyFit]:
 PATH_MODES = ("fitted", "points")
 
 
+def _stl(vertices: np.ndarray, faces: np.ndarray) -> bytes:
+    import struct
+
+    tri = vertices[faces].astype(np.float32)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    rec = np.zeros(len(faces), dtype=[("n", "<3f4"), ("v", "<9f4"), ("a", "<u2")])
+    rec["n"] = n
+    rec["v"] = tri.reshape(-1, 9)
+    return (
+        b"fivelink bone mesh (myo-sim, Apache-2.0)".ljust(80, b" ")
+        + struct.pack("<I", len(faces))
+        + rec.tobytes()
+    )
+
+
 def export_osim(
-    pm: PathModel, *, pcsa_set: str = PCSA_SETS[0], paths: str = "fitted", seed: int = 0
+    pm: PathModel,
+    *,
+    pcsa_set: str = PCSA_SETS[0],
+    paths: str = "fitted",
+    seed: int = 0,
+    geometry_dir: str | None = "thumb_geometry",
 ) -> OsimExport:
     """The OpenSim model of ``pm`` (five-hinge models only), optimal forces from ``pcsa_set``,
-    non-straight muscles written as ``paths`` (:data:`PATH_MODES`)."""
+    non-straight muscles written as ``paths`` (:data:`PATH_MODES`). With the bone meshes
+    (:mod:`fivelink.view.meshes`, when they fit the skeleton) each bone body gets its mesh as
+    attached geometry, written by :meth:`OsimExport.write` into ``geometry_dir`` beside the
+    model (body frames coincide with the trapezium frame at the reference posture, so the
+    meshes keep fivelink's coordinates)."""
     skel = pm.thumb.skeleton
     if pm.thumb.spherical:
         raise InvalidValue(
@@ -234,9 +273,24 @@ def export_osim(
     _sub(model, "gravity", "0 0 0")
     bodyset = _sub(model, "BodySet", name="bodyset")
     objs = _sub(bodyset, "objects")
+    from ..view.meshes import THUMB_BONES, bone_meshes
+
+    bones = bone_meshes(skel) if geometry_dir else None
+    mesh_files: dict[str, bytes] = {}
     for name in pm.thumb.bodies:
         mass = BONE_MASS_KG.get(name, LINK_MASS_KG)
         b = _sub(objs, "Body", name=name)
+        if bones is not None:
+            shown = [n for n in bones if (n in THUMB_BONES and n == name)]
+            shown += [n for n in bones if n not in THUMB_BONES and name == "trapezium"]
+            if shown:
+                geom = _sub(b, "attached_geometry")
+                for n in shown:
+                    rel = f"{geometry_dir}/{n}.stl"
+                    mesh_files[rel] = _stl(bones[n].vertices, bones[n].faces)
+                    m = _sub(geom, "Mesh", name=f"{n}_mesh")
+                    _sub(m, "socket_frame", "..")
+                    _sub(m, "mesh_file", rel)
         _sub(b, "mass", repr(mass))
         _sub(b, "mass_center", "0 0 0")
         i = mass * INERTIA_PER_KG
@@ -311,7 +365,7 @@ def export_osim(
     approx = tuple(
         t.name for t in pm.tendons if t.name in straight and any(b.kind != "A" for b in t.blocks)
     )
-    return OsimExport(xml + "\n", fits, tuple(straight), approx)
+    return OsimExport(xml + "\n", fits, tuple(straight), approx, mesh_files)
 
 
 # ------------------------------------------------------------------------- one posture

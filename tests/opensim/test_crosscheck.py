@@ -5,7 +5,6 @@ postures (OpenSim in its own venv and process; see conftest.py)."""
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -25,7 +24,7 @@ def crosscheck(osim_python, paths, tmp_path_factory):
     work = tmp_path_factory.mktemp("opensim")
     exp = export_osim(paths)
     model = work / "thumb.osim"
-    model.write_text(exp.xml)
+    exp.write(model)  # with the bone meshes beside it
     skel = paths.thumb.skeleton
     postures = {n: fl.load_posture(n, skeleton=skel) for n in POSTURES}
     rng = np.random.default_rng(11)
@@ -34,7 +33,7 @@ def crosscheck(osim_python, paths, tmp_path_factory):
     for n, p in postures.items():
         d = work / n
         d.mkdir()
-        shutil.copy(model, d / "thumb.osim")
+        exp.write(d / "thumb.osim")
         write_osim_setup(paths, p, d)
         setups[n] = str(d)
     job = work / "job.json"
