@@ -96,3 +96,15 @@ def test_export_command_line(tmp_path, capsys):
     d = tmp_path / "setup"
     assert main(["export", "osim-setup", "tip-pinch", "-o", str(d)]) == 0
     assert (d / "thumb.osim").exists() and (d / "setup_so.xml").exists()
+
+
+def test_bone_meshes_are_written_beside_the_model(paths, tmp_path):
+    exp = export_osim(paths)
+    files = exp.write(tmp_path / "thumb.osim")
+    assert len(files) == 1 + len(exp.meshes) >= 4
+    root = ET.parse(tmp_path / "thumb.osim").getroot()
+    mc = next(b for b in root.iter("Body") if b.get("name") == "metacarpal")
+    mesh_file = mc.find(".//Mesh/mesh_file").text
+    stl = (tmp_path / mesh_file).read_bytes()
+    n = int.from_bytes(stl[80:84], "little")
+    assert n >= 1000 and len(stl) == 84 + 50 * n  # a binary STL of the bone
