@@ -33,6 +33,8 @@ def cmd_view(args) -> int:
         from .args import run_study, skeleton_of
 
         names = [n.strip() for n in args.scale_from.split(",") if n.strip()]
+        if not names:
+            raise InvalidValue("--scale-from: give posture names, e.g. key-pinch,wide-grasp")
         skeleton = skeleton_of(args)
         others = [io.load_posture(n, args.postures, skeleton) for n in names]
         other = run_study(args, skeleton, others, load).of(-1)
