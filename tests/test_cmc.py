@@ -73,12 +73,18 @@ def test_two_integrators_and_tolerances_agree_and_runs_repeat(model):
     assert abs(a.flexion_deg[-1]) > 1.0  # EPL moves the MC1
 
 
-def test_cmc_simulate_json_and_errors(capsys):
+def test_cmc_simulate_json_page_and_errors(capsys, tmp_path):
     assert main(["cmc", "simulate", "--t-end", "0.05", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     for key in ("t_s", "abduction_deg", "flexion_deg", "pronation_deg", "origin_mm"):
         assert key in doc
     assert doc["activations"] == {} and max(map(abs, doc["flexion_deg"])) < 1e-6
+    page, plot = tmp_path / "cmc.html", tmp_path / "cmc.png"
+    argv = ["cmc", "simulate", "--activate", "EPL=1", "--t-end", "0.15"]
+    assert main([*argv, "--html", str(page), "--plot", str(plot)]) == 0
+    text = page.read_text()
+    assert "MeshCat.Viewer" in text and len(text.encode()) < 3_000_000 and plot.stat().st_size > 0
+    assert "wrote" in capsys.readouterr().out
     assert main(["cmc", "simulate", "--activate", "XYZ=1"]) == 1
     assert "unknown CMC muscle 'XYZ'" in capsys.readouterr().err
     assert main(["cmc", "simulate", "--activate", "FPL=2"]) == 1

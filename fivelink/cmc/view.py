@@ -1,67 +1,128 @@
-"""The CMC1 model as a page: the bones at the simulation's last pose, the MC1 cartilage faces
-in contact coloured by pressure, ligaments and muscles as tubes coloured by force (the 3D view's
-colour map), with a legend. A still of the final pose (an animation is left for later)."""
+"""The CMC1 simulation as a page: the trapezium and second metacarpal fixed, the MC1 moving
+(a meshcat animation of the output times, played once; the page's controls replay it), its
+cartilage faces in contact coloured by pressure at the last time, and the ligament and muscle
+elements as cylinders that follow their attachments, coloured by their tension at the last time
+(the 3D view's colour map), with a legend and a colour bar.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..colours import force_colour
-from ..view.scene import BONE_COLOUR, ColourBar, Mesh, Scene, Tube
+from ..view.scene import BONE_COLOUR, ColourBar, Mesh, Scene
 
 MM = 1e-3
+ROOT = "fivelink/cmc"
 
 
 def cmc_scene(model, start, sim) -> Scene:
+    """The static part of the page (fixed bones, the MC1 and its cartilage in MC1 coordinates
+    under the animated node ``fivelink/cmc/mc1``) with its legend."""
     from .sim import wrench
 
     rot, pos = sim.rotations[-1], sim.positions[-1]
     items: dict[str, object] = {}
     for name in ("trapezium", "second_metacarpal"):
         m = model.meshes[name]
-        items[f"cmc/bones/{name}"] = Mesh(m.vertices, m.faces, BONE_COLOUR, 0.5)
+        items[f"{ROOT}/bones/{name}"] = Mesh(m.vertices, m.faces, BONE_COLOUR, 0.5)
     mc1 = model.meshes["metacarpal"]
-    items["cmc/bones/metacarpal"] = Mesh(
-        (mc1.vertices - model.com_ref) @ rot.T + pos, mc1.faces, BONE_COLOUR, 0.6
-    )
+    items[f"{ROOT}/mc1/bone"] = Mesh(mc1.vertices - model.com_ref, mc1.faces, BONE_COLOUR, 0.6)
     contact = model.contact(rot, pos)
     cart = model.mc1_cartilage
-    verts = cart.vertices @ rot.T + pos
     pmax = max(float(contact.pressure.max()), 1e-9)
     levels = np.digitize(contact.pressure / pmax, [1e-9, 0.25, 0.5, 0.75])
     for k in range(1, 5):
         faces = cart.faces[levels == k]
         if len(faces):
-            items[f"cmc/contact/{k}"] = Mesh(verts, faces, force_colour(k / 4), 0.9)
+            items[f"{ROOT}/mc1/contact{k}"] = Mesh(cart.vertices, faces, force_colour(k / 4), 0.9)
     act = np.array([sim.activations.get(e.group, 0.0) for e in model.muscles])
-    _, _, _, tension = wrench(model, start, rot, pos, act)
-    a, u, length = model.lines(rot, pos)
-    fmax = max(float(tension.max()), 1e-9)
-    for k, e in enumerate(model.elements):
-        pts = np.array([a[k], a[k] + u[k] * length[k]])
-        items[f"cmc/elements/{e.name}"] = Tube(
-            pts, (0.3 + 1.0 * tension[k] / fmax) * MM, force_colour(tension[k] / fmax)
-        )
+    tension = wrench(model, start, rot, pos, act)[3]
+    from ..view.arrows import nice_scale
+
+    fmax = nice_scale(max(float(tension.max()), 1e-9), 1.0)
     legend = (
         (
-            "MC1 cartilage in contact: light -> dark = up to %.2f MPa" % (pmax / 1e6),
+            f"MC1 cartilage in contact at the end: light -> dark = up to {pmax / 1e6:.2f} MPa",
             force_colour(1.0),
         ),
         (
-            f"ligaments and muscles: tube and colour = tension, up to {fmax:.1f} N",
+            f"ligaments and muscles: colour = tension at the end, up to {fmax:.1f} N",
             force_colour(0.5),
         ),
     )
     title = (
-        f"CMC1 at {sim.t[-1]:g} s: abduction {sim.abduction_deg[-1]:+.1f}, flexion "
-        f"{sim.flexion_deg[-1]:+.1f}, pronation {sim.pronation_deg[-1]:+.1f} deg"
+        f"CMC1, {sim.t[-1]:g} s: abduction {sim.abduction_deg[-1]:+.1f}, flexion "
+        f"{sim.flexion_deg[-1]:+.1f}, pronation {sim.pronation_deg[-1]:+.1f} deg (animated)"
     )
     return Scene(
-        items, 1.0, 1.0, 1.0, title, legend, pos, (), ColourBar("tension [N]", fmax), "meshes"
+        items,
+        1.0,
+        1.0,
+        1.0,
+        title,
+        legend,
+        start.position,
+        (),
+        ColourBar("tension [N]", fmax),
+        "meshes",
     )
+
+
+def _pose(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, :3] = rot
+    t[:3, 3] = pos
+    return t
+
+
+def animation_commands(model, start, sim, fps: float = 30.0) -> list:
+    """meshcat commands: the element cylinders and an animation of the MC1 node and of every
+    element (position, orientation, length) over the output times."""
+    import meshcat.commands as mc
+    import meshcat.geometry as mg
+    from meshcat.animation import Animation
+    from meshcat.path import Path
+
+    from ..view.arrows import rotation_y_to
+    from .sim import wrench
+
+    def path(name):
+        return Path(("meshcat", *name.split("/")))
+
+    act = np.array([sim.activations.get(e.group, 0.0) for e in model.muscles])
+    tension = wrench(model, start, sim.rotations[-1], sim.positions[-1], act)[3]
+    from ..view.arrows import nice_scale
+
+    fmax = nice_scale(max(float(tension.max()), 1e-9), 1.0)
+    cmds = []
+    for k, e in enumerate(model.elements):
+        mat = mg.MeshPhongMaterial(color=force_colour(tension[k] / fmax))
+        geom = mg.Cylinder(1.0, radius=(0.25 + 0.6 * tension[k] / fmax) * MM)
+        cmds.append(mc.SetObject(geom, mat, path(f"{ROOT}/elements/{e.name}")))
+    anim = Animation(default_framerate=fps)
+
+    class _Root:
+        path = Path(("meshcat",))
+
+    for frame, (rot, pos) in enumerate(zip(sim.rotations, sim.positions, strict=True)):
+        fv = anim.at_frame(_Root, frame)
+        fv[ROOT.split("/")[0]][ROOT.split("/")[1]]["mc1"].set_transform(_pose(rot, pos))
+        a, u, length = model.lines(rot, pos)
+        for k, e in enumerate(model.elements):
+            node = fv[ROOT.split("/")[0]][ROOT.split("/")[1]]["elements"][e.name]
+            node.set_transform(_pose(rotation_y_to(u[k]), a[k] + 0.5 * length[k] * u[k]))
+            node.set_property("scale", "vector3", [1.0, float(length[k]), 1.0])
+    cmds.append(mc.SetAnimation(anim, play=True, repetitions=1))
+    return cmds
 
 
 def write_cmc_html(model, start, sim, path) -> None:
-    from ..view.meshcat_ import write_html
+    """The animated page (see module docstring)."""
+    from pathlib import Path as FsPath
 
-    write_html(cmc_scene(model, start, sim), path)
+    from ..view import meshcat_ as viz
+
+    scene = cmc_scene(model, start, sim)
+    extra = animation_commands(model, start, sim)
+    FsPath(path).write_text(viz.static_html(scene, extra_commands=extra), encoding="utf-8")

@@ -318,7 +318,7 @@ def _colourbar_html(scene: Scene) -> str:
     )
 
 
-def static_html(scene: Scene, controls: bool = True) -> str:
+def static_html(scene: Scene, controls: bool = True, extra_commands=()) -> str:
     """A self-contained page: the meshcat viewer, the scene, a legend and the tendon colour
     bar, both scaled with the window; no server needed. ``controls=False`` hides meshcat's
     "Open Controls" panel (screenshots)."""
@@ -328,7 +328,7 @@ def static_html(scene: Scene, controls: bool = True) -> str:
     commands = "\n".join(
         f'fetch("data:application/octet-binary;base64,{_packed(c)}").then(r => r.arrayBuffer())'
         ".then(b => viewer.handle_command_bytearray(new Uint8Array(b)));"
-        for c in scene_commands(scene)
+        for c in [*scene_commands(scene), *extra_commands]
     )
     return f"""<!DOCTYPE html>
 <html>
