@@ -1,5 +1,6 @@
 r"""The tendon building blocks A, B, E and F (Thompson & Giurintano; Giurintano et al. 1995),
-and W, a wrapping cylinder (as AnyBody's RUHM and OpenSim's WrapCylinder use).
+and the wrapping surfaces W (a cylinder, the tendon held on one side) and S (a sphere, a free
+obstacle), as AnyBody's RUHM and OpenSim's WrapCylinder / WrapSphere use.
 
 Each block is a length function of the world positions of a few control points (and, for B,
 of two points on the hinge axis). The functions are written once, on CasADi symbols, so that
@@ -233,6 +234,44 @@ def length_w(
     return length, margin
 
 
+def length_s(p0: ca.SX, p1: ca.SX, c: ca.SX, radius: ca.SX | float) -> tuple[ca.SX, ca.SX]:
+    r"""Block S: a tendon from ``p0`` to ``p1`` over a sphere of radius :math:`r` centred at
+    ``c`` (fixed in one body), when the straight line would cut it (a free obstacle: the
+    tendon takes the short way round, as OpenSim's WrapSphere without a quadrant).
+
+    The shortest path lies in the plane through the centre and both points: with
+    :math:`a = p_0 - c`, :math:`b = p_1 - c`, :math:`arphi = ngle(a, b) \in [0, \pi]` and
+    :math:`lpha_k = rccos(r / d_k)`, the wrap angle is
+    :math:`	heta = arphi - lpha_a - lpha_b` and, when :math:`	heta > 0`,
+    :math:`L = \sqrt{d_a^2 - r^2} + \sqrt{d_b^2 - r^2} + r	heta` (a great-circle arc between
+    the tangent lines); otherwise the line clears the sphere and :math:`L = |p_1 - p_0|`.
+    Continuous in value and slope at lift-off, as block W.
+
+    Margin: :math:`\min(d_a, d_b) - r` and, while wrapped, :math:`\sinarphi` (the plane of
+    the wrap is undefined when the centre lies on the line through both points).
+    """
+    a, b = p0 - c, p1 - c
+    da, db = _norm(a), _norm(b)
+    sin_phi = _norm(ca.cross(a, b))
+    phi = ca.atan2(sin_phi, ca.dot(a, b))
+    ta = ca.sqrt(ca.fmax(da**2 - radius**2, 0.0))
+    tb = ca.sqrt(ca.fmax(db**2 - radius**2, 0.0))
+    theta = phi - ca.atan2(ta, radius) - ca.atan2(tb, radius)
+    straight = _norm(p1 - p0)
+    on = theta > 0
+    length = ca.if_else(on, ta + tb + radius * theta, straight)
+    margin = ca.fmin(ca.fmin(da, db) - radius, ca.if_else(on, sin_phi / (da * db), straight))
+    return length, margin
+
+
+def wrap_angle_sphere(p0, p1, c, radius: float) -> float:
+    """The wrap angle theta of block S [rad] (negative: the tendon runs straight); NumPy."""
+    a, b = (np.asarray(v, dtype=float) - np.asarray(c, dtype=float) for v in (p0, p1))
+    da, db = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    phi = math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
+    return phi - math.acos(min(radius / da, 1.0)) - math.acos(min(radius / db, 1.0))
+
+
 def wrap_angle(p0, p1, c0, c1, radius: float) -> float:
     """The wrap angle theta of block W [rad] (negative: the tendon runs straight); NumPy."""
     p0, p1, c0, c1 = (np.asarray(v, dtype=float) for v in (p0, p1, c0, c1))
@@ -344,4 +383,21 @@ def sample_w(p0, p1, c0, c1, radius: float, n: int = 24) -> np.ndarray:
         c0 + radius * (math.cos(f) * e1 + math.sin(f) * e2) + (za + k * (zb - za)) * u
         for f, k in zip(phis, s, strict=True)
     ]
+    return np.vstack([p0, np.array(arc), p1])
+
+
+def sample_s(p0, p1, c, radius: float, n: int = 24) -> np.ndarray:
+    """Points on the S path from ``p0`` to ``p1``: tangent line, great-circle arc, tangent
+    line (or the straight segment when the tendon clears the sphere)."""
+    p0, p1, c = (np.asarray(v, dtype=float) for v in (p0, p1, c))
+    theta = wrap_angle_sphere(p0, p1, c, radius)
+    if theta <= 0:
+        return np.array([p0, p1])
+    a, b = p0 - c, p1 - c
+    e1 = _np_unit(a)
+    e2 = b - (b @ e1) * e1
+    e2 = _np_unit(e2)
+    start = math.acos(min(radius / float(np.linalg.norm(a)), 1.0))
+    phis = start + np.linspace(0.0, theta, n)
+    arc = [c + radius * (math.cos(f) * e1 + math.sin(f) * e2) for f in phis]
     return np.vstack([p0, np.array(arc), p1])

@@ -95,6 +95,13 @@ def tendon_length(
             length, margin = blocks.length_w(
                 pos[b.points[0]], pos[b.points[1]], pos[b.axis[0]], pos[b.axis[1]], radius
             )
+        elif b.kind == "S":
+            assert b.centre is not None and b.radius is not None  # spec.check_tendon
+            given = radii[i] if radii is not None else None
+            radius = given if given is not None else b.radius
+            length, margin = blocks.length_s(
+                pos[b.points[0]], pos[b.points[1]], pos[b.centre], radius
+            )
         else:  # "F"
             length, margin = blocks.length_f(
                 pos[str(b.before)], pos[b.points[0]], pos[b.points[1]], pos[str(b.after)]
@@ -184,6 +191,7 @@ def check_margins(pm: PathModel, margins: np.ndarray, q: np.ndarray) -> None:
             f"{pm.margin_labels[k]} has no valid geometry at {angles} deg "
             "(B: the Landsmeer arc no longer fits; F: a tangent is 75 deg or more from the chord;"
             " W: a point inside the cylinder or a wrap of 150 deg or more;"
+            " S: a point inside the sphere or the centre on the tendon's line;"
             " A/E: a zero-length segment)"
         )
 

@@ -28,7 +28,7 @@ BODY_NAMES: tuple[str, ...] = (
 #: The nine muscle-tendon units of the paper.
 MUSCLE_NAMES: tuple[str, ...] = ("FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI")
 #: Building blocks of the tendon paths.
-BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F", "W")
+BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F", "W", "S")
 #: CMC joint types.
 CMC_TYPES: tuple[str, ...] = ("hinges", "spherical")
 #: Equilibrium DOFs of a spherical CMC: moments about the trapezium-frame axes through its centre.
@@ -182,7 +182,7 @@ class Block:
     Attributes:
         kind: ``A`` straight polyline, ``B`` Landsmeer III arc, ``E`` dorsal circular arc
             (radius 1.3 x chord), ``F`` quartic arc (C1 with its neighbours), ``W`` over a
-            wrapping cylinder.
+            wrapping cylinder, ``S`` over a wrapping sphere.
         points: Control points the block runs through, in path order (A: two or more;
             B, E, F: exactly two, start and end).
         joint: Hinge the block crosses (B: the arc lies in the plane normal to it; E: the arc
@@ -191,7 +191,8 @@ class Block:
         after: B and F: point after ``points[-1]`` that sets the outgoing tangent.
         axis: W: two control points on the cylinder's axis, on one body; the tendon turns
             about the axis from the first to the second in the right-hand sense.
-        radius: W: the cylinder's radius [m].
+        radius: W, S: the cylinder's or sphere's radius [m].
+        centre: S: the control point at the sphere's centre.
     """
 
     kind: str
@@ -201,6 +202,7 @@ class Block:
     after: str | None = None
     axis: tuple[str, str] | None = None
     radius: float | None = None
+    centre: str | None = None
 
 
 @dataclass(frozen=True)
@@ -255,7 +257,11 @@ def check_tendon(t: Tendon) -> None:
     for b in t.blocks:
         if b.kind not in BLOCK_KINDS:
             raise fail(f"unknown block kind '{b.kind}' ({', '.join(BLOCK_KINDS)})")
-        used = [*b.points, *(x for x in (b.before, b.after) if x is not None), *(b.axis or ())]
+        used = [
+            *b.points,
+            *(x for x in (b.before, b.after, b.centre) if x is not None),
+            *(b.axis or ()),
+        ]
         missing = [x for x in used if x not in names]
         if missing:
             raise fail(f"block {b.kind} names undefined points {missing}")
@@ -267,6 +273,11 @@ def check_tendon(t: Tendon) -> None:
             raise fail(f"block {b.kind} needs 'before' and 'after' points")
         if b.kind == "W":
             check_wrap(b, {p.name: p.body for p in t.points}, fail)
+        if b.kind == "S":
+            if b.centre is None:
+                raise fail("block S needs 'centre': the control point at the sphere's centre")
+            if b.radius is None or not (np.isfinite(b.radius) and b.radius > 0):
+                raise fail(f"block S needs a positive finite radius, got {b.radius}")
     for prev, nxt in zip(t.blocks[:-1], t.blocks[1:], strict=True):
         if prev.points[-1] != nxt.points[0]:
             raise fail(f"blocks do not join ('{prev.points[-1]}' then '{nxt.points[0]}')")

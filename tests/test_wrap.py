@@ -223,3 +223,112 @@ radius_mm = 2.0
     (tmp_path / "APL.toml").write_text(text.replace("radius_mm = 2.0", "radius_mm = 0.0"))
     with pytest.raises(DataFileError, match="radius_mm"):
         fl.load_tendon(tmp_path / "APL.toml")
+
+
+# ------------------------------------------------------------------ block S, the sphere
+
+
+def _s(p0, p1, c=ORIGIN, r=1.0):
+    syms = [ca.SX.sym(f"x{i}", 3) for i in range(3)]
+    length, margin = blocks.length_s(*syms, r)
+    grad = ca.gradient(length, ca.vertcat(*syms))
+    f = ca.Function("f", syms, [length, margin, grad])
+    out = f(*[np.asarray(a, dtype=float) for a in (p0, p1, c)])
+    return float(out[0]), float(out[1]), np.asarray(out[2]).ravel()
+
+
+@pytest.mark.parametrize(
+    ("p0", "p1"), [([3.0, -0.5, 0.0], [-2.5, -0.2, 0.0]), ([2.0, 1.5, 0.0], [-4.0, 0.5, 0.0])]
+)
+def test_sphere_equals_the_cylinder_in_the_plane_through_its_centre(p0, p1):
+    # points in z = 0: the sphere's geodesic lies in that plane, the cylinder's about z too
+    ls, ms, _ = _s(p0, p1, r=1.0)
+    lw_up, _, _ = _w(p0, p1, r=1.0)
+    lw_down, _, _ = _w(p0, p1, c0=Z, c1=ORIGIN, r=1.0)
+    assert ms > 0
+    assert ls == pytest.approx(min(lw_up, lw_down), abs=1e-12)  # the short way round
+
+
+def test_sphere_straight_when_clear_and_margins():
+    p0, p1 = np.array([3.0, 2.0, 0.5]), np.array([-3.0, 2.5, 0.5])
+    length, margin, _ = _s(p0, p1, r=1.0)
+    assert length == pytest.approx(float(np.linalg.norm(p1 - p0)), abs=1e-14) and margin > 0
+    _, inside, _ = _s([0.5, 0.0, 0.0], [-3.0, 1.0, 0.0], r=1.0)
+    assert inside < 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sphere_gradient_equals_finite_differences(seed):
+    rng = np.random.default_rng(10 + seed)
+    pts = [rng.uniform(-4, 4, 3) for _ in range(2)] + [rng.uniform(-0.3, 0.3, 3)]
+    pts[0] += 2 * np.sign(pts[0])
+    pts[1] += 2 * np.sign(pts[1])
+    _, margin, grad = _s(*pts, r=0.8)
+    assert margin > 0
+    h, fd = 1e-6, []
+    for k in range(3):
+        for i in range(3):
+            up = [p.copy() for p in pts]
+            dn = [p.copy() for p in pts]
+            up[k][i] += h
+            dn[k][i] -= h
+            fd.append((_s(*up, r=0.8)[0] - _s(*dn, r=0.8)[0]) / (2 * h))
+    np.testing.assert_allclose(grad, fd, atol=1e-7)
+
+
+def test_sphere_on_a_hinge_axis_gives_its_radius_as_the_moment_arm(thumb):
+    ip = thumb.skeleton.joint("ip_fe")
+    a, u = ip.point, ip.direction
+    volar = np.array([1.0, 0.0, 0.0]) - u[0] * u
+    volar /= np.linalg.norm(volar)
+    along = np.cross(u, volar)
+    pts = (
+        ControlPoint("p1", "proximal_phalanx", a + 5.5e-3 * volar + 15e-3 * along, "test"),
+        ControlPoint("c", "proximal_phalanx", a, "test"),
+        ControlPoint("p2", "distal_phalanx", a + 5.5e-3 * volar - 15e-3 * along, "test"),
+    )
+    t = Tendon(
+        name="SPH",
+        pattern="S",
+        points=pts,
+        blocks=(Block(kind="S", points=("p1", "p2"), centre="c", radius=6e-3),),
+        pcsa={s: 1e-4 for s in fl.spec.PCSA_SETS},
+        pcsa_source={s: "test" for s in fl.spec.PCSA_SETS},
+    )
+    check_tendon(t)
+    pm = fl.compile_paths(thumb, [t])
+    wrapped = 0
+    for ip_deg in np.arange(-30.0, 31.0, 10.0):
+        q = np.array([0.0, 0.0, 0.0, 0.0, np.radians(ip_deg)])
+        _, arms = fl.paths.lengths_and_moment_arms(pm, q, allow_out_of_range=True)
+        np.testing.assert_allclose(arms, fl.paths.moment_arms_geometric(pm, q), atol=1e-9)
+        p1, c, p2 = fl.paths.node_forces(pm, q)[0].points
+        if blocks.wrap_angle_sphere(p1, p2, c, 6e-3) > 1e-9:
+            wrapped += 1
+            assert abs(arms[0, 4]) == pytest.approx(6e-3, abs=1e-12)
+    assert wrapped >= 2
+
+
+def test_sphere_sampler_lies_on_the_sphere_between_tangent_lines():
+    p0, p1, c, r = np.array([3.0, -0.5, 0.2]), np.array([-2.5, -0.2, -0.1]), np.zeros(3), 1.0
+    pts = blocks.sample_s(p0, p1, c, r)
+    np.testing.assert_allclose(pts[0], p0)
+    np.testing.assert_allclose(pts[-1], p1)
+    np.testing.assert_allclose(np.linalg.norm(pts[1:-1] - c, axis=1), r, rtol=1e-12)
+    polyline = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+    assert polyline == pytest.approx(_s(p0, p1, c, r)[0], rel=2e-3)  # chords of the arc
+
+
+def test_tendon_file_with_a_sphere_block(tmp_path):
+    text = (fl.resources.data_dir("tendons") / "APL.toml").read_text()
+    text = text.replace('pattern = "A"', 'pattern = "S"').replace(
+        'kind = "A"\npoints = ["first_compartment", "insertion"]',
+        'kind = "S"\npoints = ["first_compartment", "insertion"]\ncentre = "ball"\nradius_mm = 3.0',
+    )
+    text += '\n[[points]]\nname = "ball"\nbody = "trapezium"\nposition_mm = [0.0, 20.0, 0.0]\nsource = "test"\n'
+    (tmp_path / "APL.toml").write_text(text)
+    t = fl.load_tendon(tmp_path / "APL.toml")
+    assert t.blocks[0].kind == "S" and t.blocks[0].centre == "ball"
+    (tmp_path / "APL.toml").write_text(text.replace('centre = "ball"', 'centre = "nowhere"'))
+    with pytest.raises(DataFileError, match="centre"):
+        fl.load_tendon(tmp_path / "APL.toml")

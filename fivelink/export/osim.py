@@ -164,7 +164,7 @@ def block_groups(pm: PathModel, t: Tendon) -> list[frozenset[int]]:
     skel = pm.thumb.skeleton
     groups = []
     for b in t.blocks:
-        names = [*b.points, *(x for x in (b.before, b.after) if x), *(b.axis or ())]
+        names = [*b.points, *(x for x in (b.before, b.after, b.centre) if x), *(b.axis or ())]
         idx = [body[n] for n in names]
         if b.kind == "B":
             assert b.joint is not None

@@ -55,7 +55,7 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
         after = bt.str("after", sorted(seen)) if bt.has("after") else None
         if kind == "A" and len(pts) < 2:
             raise bt.fail("points", "block A needs at least two points")
-        if kind in "BEFW" and len(pts) != 2:
+        if kind in "BEFWS" and len(pts) != 2:
             raise bt.fail("points", f"block {kind} spans exactly two points (start, end)")
         if kind in "BE" and joint is None:
             raise DataFileError(
@@ -67,7 +67,10 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
                 f"missing key '{bt.prefix}{'before' if before is None else 'after'}' "
                 f"(block {kind} takes its tangents from the neighbouring points)",
             )
-        axis, radius = None, None
+        axis, radius, centre = None, None, None
+        if kind == "S":
+            centre = bt.str("centre", sorted(seen))
+            radius = bt.number("radius_mm", positive=True) * MM
         if kind == "W":
             axis_names = bt.str_list("axis")
             for a in axis_names:
@@ -88,6 +91,7 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
                 after=after,
                 axis=axis,
                 radius=radius,
+                centre=centre,
             )
         )
     for prev, nxt in zip(blocks[:-1], blocks[1:], strict=True):

@@ -21,7 +21,7 @@ from ..model import ThumbModel
 from ..spec import JOINT_NAMES, SURFACE_NAMES, Load, Tendon
 
 #: Bumped whenever the generated function or the C kernel changes meaning.
-KERNEL_VERSION = "6"
+KERNEL_VERSION = "7"
 #: The second node of a B block sits this far along its hinge axis [m] (as ``paths``).
 AXIS_LEVER = 10e-3
 
@@ -49,8 +49,8 @@ class Layout:
         muscles: Tendon names (columns).
         nodes: Per tendon, its nodes.
         n_blocks: Building blocks in all (one validity margin each).
-        radius_at: Per tendon, per block: the offset in p of a W block's radius (-1 for
-            the other kinds).
+        radius_at: Per tendon, per block: the offset in p of a W or S block's radius (-1
+            for the other kinds).
         load_body: Body index of the load.
         surface_bodies: Per joint surface (cmc, mp, ip): (proximal body, first distal body).
         n_params: Length of ``p``.
@@ -92,7 +92,8 @@ class Layout:
                     (
                         t.pattern,
                         tuple(
-                            (b.kind, b.points, b.joint, b.before, b.after, b.axis) for b in t.blocks
+                            (b.kind, b.points, b.joint, b.before, b.after, b.axis, b.centre)
+                            for b in t.blocks
                         ),
                     )
                     for t in tendons
@@ -149,8 +150,8 @@ def make_layout(
     for t in tendons:
         offs = []
         for b in t.blocks:
-            offs.append(at if b.kind == "W" else -1)
-            at += 1 if b.kind == "W" else 0
+            offs.append(at if b.kind in "WS" else -1)
+            at += 1 if b.kind in "WS" else 0
         radius_at.append(tuple(offs))
     m, n = len(tendons), len(thumb.dof_names)
     shapes: dict[str, tuple[int, ...]] = {
@@ -214,5 +215,5 @@ def pack_geometry(
     for t in tendons:
         parts += [p.position for p in t.points]
     for t in tendons:
-        parts += [np.array([b.radius]) for b in t.blocks if b.kind == "W"]
+        parts += [np.array([b.radius]) for b in t.blocks if b.kind in "WS"]
     return np.concatenate(parts).astype(float)

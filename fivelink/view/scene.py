@@ -211,6 +211,9 @@ def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
             pts = blocks.sample_w(
                 w(b.points[0]), w(b.points[1]), w(b.axis[0]), w(b.axis[1]), b.radius
             )
+        elif b.kind == "S":
+            assert b.centre is not None and b.radius is not None
+            pts = blocks.sample_s(w(b.points[0]), w(b.points[1]), w(b.centre), b.radius)
         else:
             pts = blocks.sample_f(w(b.before), w(b.points[0]), w(b.points[1]), w(b.after))
         pieces.append(pts if not pieces else pts[1:])
