@@ -86,16 +86,20 @@ def test_gradient_equals_finite_differences(seed):
     pts[1][:2] += 2 * np.sign(pts[1][:2])
     length, margin, grad = _w(*pts, r=0.8)
     assert margin > 0
-    h = 1e-6
+    np.testing.assert_allclose(grad, _fd_gradient(lambda *x: _w(*x, r=0.8)[0], pts), atol=1e-7)
+
+
+def _fd_gradient(length, pts, h: float = 1e-6) -> list[float]:
+    """Central differences of ``length(*pts)`` in every coordinate of every point."""
     fd = []
-    for k in range(4):
+    for k in range(len(pts)):
         for i in range(3):
             up = [p.copy() for p in pts]
             dn = [p.copy() for p in pts]
             up[k][i] += h
             dn[k][i] -= h
-            fd.append((_w(*up, r=0.8)[0] - _w(*dn, r=0.8)[0]) / (2 * h))
-    np.testing.assert_allclose(grad, fd, atol=1e-7)
+            fd.append((length(*up) - length(*dn)) / (2 * h))
+    return fd
 
 
 def test_margins_flag_a_point_inside_and_a_wrap_past_150_degrees():
@@ -265,15 +269,7 @@ def test_sphere_gradient_equals_finite_differences(seed):
     pts[1] += 2 * np.sign(pts[1])
     _, margin, grad = _s(*pts, r=0.8)
     assert margin > 0
-    h, fd = 1e-6, []
-    for k in range(3):
-        for i in range(3):
-            up = [p.copy() for p in pts]
-            dn = [p.copy() for p in pts]
-            up[k][i] += h
-            dn[k][i] -= h
-            fd.append((_s(*up, r=0.8)[0] - _s(*dn, r=0.8)[0]) / (2 * h))
-    np.testing.assert_allclose(grad, fd, atol=1e-7)
+    np.testing.assert_allclose(grad, _fd_gradient(lambda *x: _s(*x, r=0.8)[0], pts), atol=1e-7)
 
 
 def test_sphere_on_a_hinge_axis_gives_its_radius_as_the_moment_arm(thumb):
