@@ -174,3 +174,30 @@ def test_joint_reactions_agree(crosscheck, paths):
         f"reactions: largest difference {worst_f:.2e} N, {worst_m:.2e} N·mm; the compression"
         f" OpenSim omits for the function-based muscles: up to {omitted:.1f} N"
     )
+
+
+def test_points_mode_loads_and_its_straight_muscles_agree(osim_python, paths, tmp_path):
+    """``--paths points``: every muscle through its control points; the straight ones keep
+    fivelink's moment arms exactly, the others are straight-segment approximations."""
+    exp = export_osim(paths, paths="points")
+    model = tmp_path / "thumb.osim"
+    exp.write(model)
+    q = [fl.load_posture(n).q.tolist() for n in POSTURES]
+    job = tmp_path / "job.json"
+    job.write_text(json.dumps({"model": str(model), "postures": q, "setups": {}}))
+    run = subprocess.run(
+        [osim_python, str(HERE / "osim_check.py"), str(job)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.strip().splitlines()
+    init = lines[: lines.index("fivelink-check: initSystem done")]
+    assert not [line for line in init if "warn" in line.lower()]
+    out = json.loads(lines[-1])
+    _, ours = fl.paths.moment_arms_batch(paths, np.array(q))
+    theirs = np.array(out["moment_arms_m"])
+    for i, m in enumerate(paths.names):
+        if m not in exp.approximate:
+            assert np.abs(theirs[:, i] - ours[:, i]).max() < 1e-8, m
