@@ -1,14 +1,13 @@
 """``make bench-opensim``: OpenSim 4.6 StaticOptimization against fivelink on the same 1,001
 postures, measured in one invocation on this machine.
 
-fivelink writes an equivalent model (its five hinge axes as PinJoints with the same points
-and directions, its nine muscles as PathActuators through their control points, optimal
-force = PCSA x 100 N/cm^2 so that SO's sum of squared activations is fivelink's sum of
-squared stress, the same load on the distal phalanx) and a smooth 1,001-frame trajectory
-through the joint ranges. The OpenSim side (``osim_so.py``) runs in its own venv and process
-(the opensim wheel cannot share one with casadi). The muscle paths are straight lines
-through the control points (OpenSim has no B, E, F blocks), so forces agree only roughly;
-this measures time per frame, and prints the force difference for what it is.
+OpenSim runs on fivelink's own export (``fivelink export osim``: the five hinge axes as
+PinJoints, PathActuators with optimal force = PCSA x 100 N/cm^2 so that SO's sum of squared
+activations is fivelink's sum of squared stress, FPL/EPL/EPB as fitted FunctionBasedPaths),
+with the same load on the distal phalanx, over a smooth 1,001-frame trajectory through the
+joint ranges. The OpenSim side (``osim_so.py``) runs in its own venv and process (the
+opensim wheel cannot share one with casadi). This measures time per frame, and prints the
+force difference (the fit's and the reserves' effect).
 
     OSIM_PYTHON=.venv-opensim/bin/python .venv/bin/python benchmarks/bench_opensim.py
 """
@@ -100,9 +99,16 @@ def main() -> None:
     for q in qs[:200]:
         fl.solve_posture(pm, posture, q=q, load_n=LOAD_N)  # an unbalanced frame: ok = False
     t_rich = (time.perf_counter() - t0) / 200
+    from fivelink.export import export_osim
+
     with tempfile.TemporaryDirectory() as tmp:
+        exported = Path(tmp) / "export" / "thumb.osim"
+        exported.parent.mkdir()
+        export_osim(pm).write(exported)  # the same model OpenSim users get
         spec_file = Path(tmp) / "spec.json"
-        spec_file.write_text(json.dumps(spec(pm, posture, qs)))
+        doc = spec(pm, posture, qs)
+        doc["model_file"] = str(exported)
+        spec_file.write_text(json.dumps(doc))
         proc = subprocess.run(
             [osim_python, str(HERE / "osim_so.py"), str(spec_file), str(Path(tmp) / "work")],
             capture_output=True,
@@ -131,8 +137,8 @@ def main() -> None:
         if m in osim["forces_N"]
     ]
     print(
-        f"fivelink solved {ok.sum()}/{N_FRAMES} frames; largest force difference to OpenSim's "
-        f"straight-line equivalent {max(diffs):.1f} N (paths differ where fivelink uses B/E/F blocks)"
+        f"fivelink solved {ok.sum()}/{N_FRAMES} frames; largest force difference to OpenSim on "
+        f"the exported model {max(diffs):.2f} N (its FPL, EPL, EPB paths are polynomial fits)"
     )
 
 

@@ -78,9 +78,12 @@ def main() -> None:
     spec = json.loads(Path(sys.argv[1]).read_text())
     work = Path(sys.argv[2])
     work.mkdir(parents=True, exist_ok=True)
-    model = build(spec)
-    model_file = work / "thumb.osim"
-    model.printToXML(str(model_file))
+    if spec.get("model_file"):  # fivelink's export (`fivelink export osim`)
+        model_file = Path(spec["model_file"])
+    else:
+        model = build(spec)
+        model_file = work / "thumb.osim"
+        model.printToXML(str(model_file))
     names = [j["name"] for j in spec["joints"]]
     qs, dt = spec["q_rad"], spec["dt_s"]
     times = [k * dt for k in range(len(qs))]
