@@ -19,6 +19,29 @@ HERE = Path(__file__).resolve().parent
 POSTURES = ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp")
 
 
+def _run_check(osim_python, work: Path, model: Path, qs, setups) -> tuple[dict, list[str]]:
+    """Run ``osim_check.py`` in the OpenSim venv on a job; (its JSON result, its log lines)."""
+    job = work / "job.json"
+    job.write_text(
+        json.dumps({"model": str(model), "postures": [list(q) for q in qs], "setups": setups})
+    )
+    run = subprocess.run(
+        [osim_python, str(HERE / "osim_check.py"), str(job)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.strip().splitlines()
+    return json.loads(lines[-1]), lines[:-1]
+
+
+def _load_problems(log: list[str]) -> list[str]:
+    """Warnings and errors OpenSim logged while loading the model and initSystem()."""
+    init = log[: log.index("fivelink-check: initSystem done")]
+    return [line for line in init if "warn" in line.lower() or "error" in line.lower()]
+
+
 @pytest.fixture(scope="module")
 def crosscheck(osim_python, paths, tmp_path_factory):
     work = tmp_path_factory.mktemp("opensim")
@@ -36,21 +59,10 @@ def crosscheck(osim_python, paths, tmp_path_factory):
         exp.write(d / "thumb.osim")
         write_osim_setup(paths, p, d)
         setups[n] = str(d)
-    job = work / "job.json"
-    job.write_text(
-        json.dumps({"model": str(model), "postures": [list(q) for q in qs], "setups": setups})
-    )
-    run = subprocess.run(
-        [osim_python, str(HERE / "osim_check.py"), str(job)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert run.returncode == 0, run.stderr[-2000:]
-    lines = run.stdout.strip().splitlines()
+    out, log = _run_check(osim_python, work, model, qs, setups)
     return {
-        "out": json.loads(lines[-1]),
-        "log": lines[:-1],
+        "out": out,
+        "log": log,
         "qs": np.array(qs),
         "export": exp,
         "postures": postures,
@@ -58,9 +70,7 @@ def crosscheck(osim_python, paths, tmp_path_factory):
 
 
 def test_the_model_loads_without_warnings(crosscheck):
-    log = crosscheck["log"]
-    init = log[: log.index("fivelink-check: initSystem done")]
-    assert not [line for line in init if "warn" in line.lower() or "error" in line.lower()]
+    assert not _load_problems(crosscheck["log"])
     assert crosscheck["out"]["version"].startswith("4.")
 
 
@@ -183,19 +193,8 @@ def test_points_mode_loads_and_its_straight_muscles_agree(osim_python, paths, tm
     model = tmp_path / "thumb.osim"
     exp.write(model)
     q = [fl.load_posture(n).q.tolist() for n in POSTURES]
-    job = tmp_path / "job.json"
-    job.write_text(json.dumps({"model": str(model), "postures": q, "setups": {}}))
-    run = subprocess.run(
-        [osim_python, str(HERE / "osim_check.py"), str(job)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert run.returncode == 0, run.stderr[-2000:]
-    lines = run.stdout.strip().splitlines()
-    init = lines[: lines.index("fivelink-check: initSystem done")]
-    assert not [line for line in init if "warn" in line.lower()]
-    out = json.loads(lines[-1])
+    out, log = _run_check(osim_python, tmp_path, model, q, {})
+    assert not _load_problems(log)
     _, ours = fl.paths.moment_arms_batch(paths, np.array(q))
     theirs = np.array(out["moment_arms_m"])
     for i, m in enumerate(paths.names):
