@@ -16,11 +16,21 @@ MM = 1e-3
 ROOT = "fivelink/cmc"
 
 
-def cmc_scene(model, start, sim) -> Scene:
-    """The static part of the page (fixed bones, the MC1 and its cartilage in MC1 coordinates
-    under the animated node ``fivelink/cmc/mc1``) with its legend."""
+def final_tensions(model, start, sim) -> tuple[np.ndarray, float]:
+    """Every element's tension [N] at the simulation's last time, and the colour bar's top
+    (a round number at or above the largest)."""
+    from ..view.arrows import nice_scale
     from .sim import wrench
 
+    act = np.array([sim.activations.get(e.group, 0.0) for e in model.muscles])
+    tension = wrench(model, start, sim.rotations[-1], sim.positions[-1], act)[3]
+    return tension, nice_scale(max(float(tension.max()), 1e-9), 1.0)
+
+
+def cmc_scene(model, start, sim, fmax: float) -> Scene:
+    """The static part of the page (fixed bones, the MC1 and its cartilage in MC1 coordinates
+    under the animated node ``fivelink/cmc/mc1``) with its legend; ``fmax`` the colour bar's
+    top [N] (:func:`final_tensions`)."""
     rot, pos = sim.rotations[-1], sim.positions[-1]
     items: dict[str, object] = {}
     for name in ("trapezium", "second_metacarpal"):
@@ -36,11 +46,6 @@ def cmc_scene(model, start, sim) -> Scene:
         faces = cart.faces[levels == k]
         if len(faces):
             items[f"{ROOT}/mc1/contact{k}"] = Mesh(cart.vertices, faces, force_colour(k / 4), 0.9)
-    act = np.array([sim.activations.get(e.group, 0.0) for e in model.muscles])
-    tension = wrench(model, start, rot, pos, act)[3]
-    from ..view.arrows import nice_scale
-
-    fmax = nice_scale(max(float(tension.max()), 1e-9), 1.0)
     legend = (
         (
             f"MC1 cartilage in contact at the end: light -> dark = up to {pmax / 1e6:.2f} MPa",
@@ -76,25 +81,20 @@ def _pose(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return t
 
 
-def animation_commands(model, start, sim, fps: float = 30.0) -> list:
-    """meshcat commands: the element cylinders and an animation of the MC1 node and of every
-    element (position, orientation, length) over the output times."""
+def animation_commands(model, sim, tension: np.ndarray, fmax: float, fps: float = 30.0) -> list:
+    """meshcat commands: the element cylinders (coloured by ``tension`` on a bar up to
+    ``fmax`` [N]) and an animation of the MC1 node and of every element (position,
+    orientation, length) over the output times."""
     import meshcat.commands as mc
     import meshcat.geometry as mg
     from meshcat.animation import Animation
     from meshcat.path import Path
 
     from ..view.arrows import rotation_y_to
-    from .sim import wrench
 
     def path(name):
         return Path(("meshcat", *name.split("/")))
 
-    act = np.array([sim.activations.get(e.group, 0.0) for e in model.muscles])
-    tension = wrench(model, start, sim.rotations[-1], sim.positions[-1], act)[3]
-    from ..view.arrows import nice_scale
-
-    fmax = nice_scale(max(float(tension.max()), 1e-9), 1.0)
     cmds = []
     for k, e in enumerate(model.elements):
         mat = mg.MeshPhongMaterial(color=force_colour(tension[k] / fmax))
@@ -106,11 +106,13 @@ def animation_commands(model, start, sim, fps: float = 30.0) -> list:
         path = Path(("meshcat",))
 
     for frame, (rot, pos) in enumerate(zip(sim.rotations, sim.positions, strict=True)):
-        fv = anim.at_frame(_Root, frame)
-        fv[ROOT.split("/")[0]][ROOT.split("/")[1]]["mc1"].set_transform(_pose(rot, pos))
+        root = anim.at_frame(_Root, frame)
+        for part in ROOT.split("/"):
+            root = root[part]
+        root["mc1"].set_transform(_pose(rot, pos))
         a, u, length = model.lines(rot, pos)
         for k, e in enumerate(model.elements):
-            node = fv[ROOT.split("/")[0]][ROOT.split("/")[1]]["elements"][e.name]
+            node = root["elements"][e.name]
             node.set_transform(_pose(rotation_y_to(u[k]), a[k] + 0.5 * length[k] * u[k]))
             node.set_property("scale", "vector3", [1.0, float(length[k]), 1.0])
     cmds.append(mc.SetAnimation(anim, play=True, repetitions=1))
@@ -123,6 +125,7 @@ def write_cmc_html(model, start, sim, path) -> None:
 
     from ..view import meshcat_ as viz
 
-    scene = cmc_scene(model, start, sim)
-    extra = animation_commands(model, start, sim)
+    tension, fmax = final_tensions(model, start, sim)
+    scene = cmc_scene(model, start, sim, fmax)
+    extra = animation_commands(model, sim, tension, fmax)
     FsPath(path).write_text(viz.static_html(scene, extra_commands=extra), encoding="utf-8")
