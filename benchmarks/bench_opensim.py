@@ -41,33 +41,12 @@ def trajectory(skel, n: int = N_FRAMES) -> np.ndarray:
     return mid + 0.6 * half * np.sin(2 * np.pi * freq * t + np.arange(5))
 
 
-def spec(pm, posture, qs) -> dict:
-    skel = pm.thumb.skeleton
-    muscles = []
-    for t in pm.tendons:
-        order = []
-        for b in t.blocks:
-            order += [p for p in b.points if not order or p != order[-1]]
-        muscles.append(
-            {
-                "name": t.name,
-                "optimal_force_N": t.pcsa["jacobson-lieber"] * 1e4 * 100.0,
-                "points": [(t.point(p).body, t.point(p).position.tolist()) for p in order],
-            }
-        )
+def spec(pm, posture, qs, model_file: Path) -> dict:
+    """What osim_so.py needs: the exported model, names, the load and the trajectory."""
     return {
-        "joints": [
-            {
-                "name": j.name,
-                "parent": j.parent,
-                "child": j.child,
-                "point_m": j.point.tolist(),
-                "direction": j.direction.tolist(),
-                "range_rad": list(j.range),
-            }
-            for j in skel.joints
-        ],
-        "muscles": muscles,
+        "model_file": str(model_file),
+        "coordinates": list(fl.JOINT_NAMES),
+        "muscles": list(pm.names),
         "load": {
             "body": posture.load.body,
             "point_m": posture.load.point.tolist(),
@@ -106,9 +85,7 @@ def main() -> None:
         exported.parent.mkdir()
         export_osim(pm).write(exported)  # the same model OpenSim users get
         spec_file = Path(tmp) / "spec.json"
-        doc = spec(pm, posture, qs)
-        doc["model_file"] = str(exported)
-        spec_file.write_text(json.dumps(doc))
+        spec_file.write_text(json.dumps(spec(pm, posture, qs, exported)))
         proc = subprocess.run(
             [osim_python, str(HERE / "osim_so.py"), str(spec_file), str(Path(tmp) / "work")],
             capture_output=True,

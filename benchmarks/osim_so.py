@@ -1,6 +1,6 @@
 """OpenSim side of ``make bench-opensim`` (runs in the OpenSim venv: the opensim wheel cannot
-share a process with casadi). Builds the equivalent 5-hinge, 9-muscle thumb from the JSON
-that bench_opensim.py writes, runs StaticOptimization over its postures, and prints JSON:
+share a process with casadi). Loads the model fivelink exported (``model_file`` in the JSON
+that bench_opensim.py writes), runs StaticOptimization over its postures, and prints JSON:
 the wall time of AnalyzeTool.run() per frame and the muscle forces of each frame.
 
     python osim_so.py SPEC.json WORKDIR
@@ -9,58 +9,11 @@ the wall time of AnalyzeTool.run() per frame and the muscle forces of each frame
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
 import opensim as osim
-
-
-def euler_xyz(z):
-    """Body-fixed X-Y-Z angles of a frame whose z axis is the unit vector z."""
-    zx, zy, zz = z
-    ref = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
-    # x = normalised (ref - (ref.z) z), y = z cross x
-    dot = ref[0] * zx + ref[1] * zy + ref[2] * zz
-    x = [ref[i] - dot * z[i] for i in range(3)]
-    nx = math.sqrt(sum(v * v for v in x))
-    x = [v / nx for v in x]
-    y = [zy * x[2] - zz * x[1], zz * x[0] - zx * x[2], zx * x[1] - zy * x[0]]
-    r = [[x[0], y[0], zx], [x[1], y[1], zy], [x[2], y[2], zz]]  # columns x, y, z
-    b = math.asin(max(-1.0, min(1.0, r[0][2])))
-    a = math.atan2(-r[1][2], r[2][2])
-    c = math.atan2(-r[0][1], r[0][0])
-    return osim.Vec3(a, b, c)
-
-
-def build(spec: dict) -> osim.Model:
-    model = osim.Model()
-    model.setName("fivelink_thumb_equivalent")
-    model.setGravity(osim.Vec3(0, 0, 0))
-    bodies = {"trapezium": model.getGround()}
-    for j in spec["joints"]:
-        body = osim.Body(j["child"], 1e-4, osim.Vec3(0), osim.Inertia(1e-9, 1e-9, 1e-9))
-        model.addBody(body)
-        p, e = osim.Vec3(*j["point_m"]), euler_xyz(j["direction"])
-        joint = osim.PinJoint(f"{j['name']}_joint", bodies[j["parent"]], p, e, body, p, e)
-        c = joint.updCoordinate()
-        c.setName(j["name"])
-        c.setRangeMin(j["range_rad"][0])
-        c.setRangeMax(j["range_rad"][1])
-        model.addJoint(joint)
-        bodies[j["child"]] = body
-    for m in spec["muscles"]:
-        act = osim.PathActuator()
-        act.setName(m["name"])
-        act.setOptimalForce(m["optimal_force_N"])
-        act.setMinControl(0.0)
-        act.setMaxControl(1e4)
-        for k, (body, point) in enumerate(m["points"]):
-            act.addNewPathPoint(f"{m['name']}_p{k}", bodies[body], osim.Vec3(*point))
-        model.addForce(act)
-    model.finalizeConnections()
-    return model
 
 
 def write_storage(
@@ -78,13 +31,8 @@ def main() -> None:
     spec = json.loads(Path(sys.argv[1]).read_text())
     work = Path(sys.argv[2])
     work.mkdir(parents=True, exist_ok=True)
-    if spec.get("model_file"):  # fivelink's export (`fivelink export osim`)
-        model_file = Path(spec["model_file"])
-    else:
-        model = build(spec)
-        model_file = work / "thumb.osim"
-        model.printToXML(str(model_file))
-    names = [j["name"] for j in spec["joints"]]
+    model_file = Path(spec["model_file"])  # fivelink's export (`fivelink export osim`)
+    names = spec["coordinates"]
     qs, dt = spec["q_rad"], spec["dt_s"]
     times = [k * dt for k in range(len(qs))]
     write_storage(
@@ -143,9 +91,9 @@ def main() -> None:
     table = osim.TimeSeriesTable(str(force_file))
     labels = list(table.getColumnLabels())
     forces = {
-        m["name"]: [table.getDependentColumn(m["name"])[i] for i in range(table.getNumRows())]
+        m: [table.getDependentColumn(m)[i] for i in range(table.getNumRows())]
         for m in spec["muscles"]
-        if m["name"] in labels
+        if m in labels
     }
     print(
         json.dumps(
