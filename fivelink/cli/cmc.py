@@ -29,7 +29,8 @@ def _activations(text: str | None) -> dict[str, float]:
 
 def cmd_cmc(args) -> int:
     from ..cmc import build_cmc_model
-    from ..cmc.sim import equilibrium_start, fixed_axes, ramp, rom, simulate, single_muscle_table
+    from ..cmc.experiments import fixed_axes, rom, single_muscle_table
+    from ..cmc.sim import equilibrium_start, ramp, simulate
     from ..report.tables import format_table
 
     model = build_cmc_model()

@@ -1,4 +1,5 @@
-"""The thumb as an OpenSim model (``.osim``, OpenSim 4 XML) and the setup files of one posture.
+"""The thumb as an OpenSim model (``.osim``, OpenSim 4 XML); the setup files of one posture are
+in :mod:`.osim_setup`.
 
 Written as XML directly: OpenSim is not imported (its wheel cannot share a process with
 casadi's); ``tests/opensim`` loads the files in OpenSim itself and compares.
@@ -31,7 +32,6 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,9 +39,10 @@ import numpy as np
 
 from ..exceptions import InvalidValue
 from ..paths import PathModel, moment_arms_batch
-from ..spec import JOINT_NAMES, PCSA_SETS, Posture, Tendon
+from ..spec import JOINT_NAMES, PCSA_SETS, Tendon
 from ..version import __version__
 from .polyfit import PolyFit, fit_length
+from .xml import document, sub, vec
 
 #: Optimal force per PCSA [N/cm^2]: activation = stress / this.
 SIGMA0_N_PER_CM2 = 100.0
@@ -124,22 +125,11 @@ def _euler_xyz(z: np.ndarray) -> tuple[float, float, float]:
     return a, b, c
 
 
-def _vec(v) -> str:
-    return " ".join(repr(float(x)) for x in v)
-
-
-def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrib) -> ET.Element:
-    e = ET.SubElement(parent, tag, attrib)
-    if text is not None:
-        e.text = text
-    return e
-
-
 def _offset_frame(frames: ET.Element, name: str, body_path: str, point, euler) -> None:
-    f = _sub(frames, "PhysicalOffsetFrame", name=name)
-    _sub(f, "socket_parent", body_path)
-    _sub(f, "translation", _vec(point))
-    _sub(f, "orientation", _vec(euler))
+    f = sub(frames, "PhysicalOffsetFrame", name=name)
+    sub(f, "socket_parent", body_path)
+    sub(f, "translation", vec(point))
+    sub(f, "orientation", vec(euler))
 
 
 def _body_path(name: str) -> str:
@@ -248,7 +238,7 @@ def export_osim(
         raise InvalidValue(f"unknown path mode '{paths}' (valid: {', '.join(PATH_MODES)})")
     fits = fit_paths(pm, seed=seed) if paths == "fitted" else {}
     doc = ET.Element("OpenSimDocument", Version="40600")
-    model = _sub(doc, "Model", name=f"fivelink_{skel.name}")
+    model = sub(doc, "Model", name=f"fivelink_{skel.name}")
     credits = (
         f"Exported by fivelink {__version__} from model '{skel.name}' ({skel.path}) and tendons "
         f"{', '.join(t.name for t in pm.tendons)}. Lengths in m, angles in rad. Function-based "
@@ -261,227 +251,106 @@ def export_osim(
             for n, f in fits.items()
         )
     )
-    _sub(model, "credits", credits)
-    _sub(
+    sub(model, "credits", credits)
+    sub(
         model,
         "publications",
         "Giurintano DJ, Hollister AM, Buford WL, Thompson DE, Myers LM. A virtual five-link "
         "model of the thumb. Med Eng Phys 17:297-303, 1995",
     )
-    _sub(model, "length_units", "meters")
-    _sub(model, "force_units", "N")
-    _sub(model, "gravity", "0 0 0")
-    bodyset = _sub(model, "BodySet", name="bodyset")
-    objs = _sub(bodyset, "objects")
+    sub(model, "length_units", "meters")
+    sub(model, "force_units", "N")
+    sub(model, "gravity", "0 0 0")
+    bodyset = sub(model, "BodySet", name="bodyset")
+    objs = sub(bodyset, "objects")
     from ..view.meshes import THUMB_BONES, bone_meshes
 
     bones = bone_meshes(skel) if geometry_dir else None
     mesh_files: dict[str, bytes] = {}
     for name in pm.thumb.bodies:
         mass = BONE_MASS_KG.get(name, LINK_MASS_KG)
-        b = _sub(objs, "Body", name=name)
+        b = sub(objs, "Body", name=name)
         if bones is not None:
             shown = [n for n in bones if (n in THUMB_BONES and n == name)]
             shown += [n for n in bones if n not in THUMB_BONES and name == "trapezium"]
             if shown:
-                geom = _sub(b, "attached_geometry")
+                geom = sub(b, "attached_geometry")
                 for n in shown:
                     rel = f"{geometry_dir}/{n}.stl"
                     mesh_files[rel] = _stl(bones[n].vertices, bones[n].faces)
-                    m = _sub(geom, "Mesh", name=f"{n}_mesh")
-                    _sub(m, "socket_frame", "..")
-                    _sub(m, "mesh_file", rel)
-        _sub(b, "mass", repr(mass))
-        _sub(b, "mass_center", "0 0 0")
+                    m = sub(geom, "Mesh", name=f"{n}_mesh")
+                    sub(m, "socket_frame", "..")
+                    sub(m, "mesh_file", rel)
+        sub(b, "mass", repr(mass))
+        sub(b, "mass_center", "0 0 0")
         i = mass * INERTIA_PER_KG
-        _sub(b, "inertia", f"{i!r} {i!r} {i!r} 0 0 0")
-    _sub(bodyset, "groups")
-    jointset = _sub(model, "JointSet", name="jointset")
-    jobjs = _sub(jointset, "objects")
-    weld = _sub(jobjs, "WeldJoint", name="trapezium_weld")
-    _sub(weld, "socket_parent_frame", "ground_offset")
-    _sub(weld, "socket_child_frame", "trapezium_offset")
-    frames = _sub(weld, "frames")
+        sub(b, "inertia", f"{i!r} {i!r} {i!r} 0 0 0")
+    sub(bodyset, "groups")
+    jointset = sub(model, "JointSet", name="jointset")
+    jobjs = sub(jointset, "objects")
+    weld = sub(jobjs, "WeldJoint", name="trapezium_weld")
+    sub(weld, "socket_parent_frame", "ground_offset")
+    sub(weld, "socket_child_frame", "trapezium_offset")
+    frames = sub(weld, "frames")
     _offset_frame(frames, "ground_offset", "/ground", np.zeros(3), (0.0, 0.0, 0.0))
     _offset_frame(frames, "trapezium_offset", "/bodyset/trapezium", np.zeros(3), (0.0, 0.0, 0.0))
     for j in skel.joints:
         e = _euler_xyz(j.direction)
-        pj = _sub(jobjs, "PinJoint", name=f"{j.name}_joint")
-        _sub(pj, "socket_parent_frame", f"{j.parent}_offset")
-        _sub(pj, "socket_child_frame", f"{j.child}_offset")
-        coords = _sub(pj, "coordinates")
-        c = _sub(coords, "Coordinate", name=j.name)
-        _sub(c, "default_value", "0")
-        _sub(c, "range", _vec(j.range))
-        _sub(c, "clamped", "false")
-        frames = _sub(pj, "frames")
+        pj = sub(jobjs, "PinJoint", name=f"{j.name}_joint")
+        sub(pj, "socket_parent_frame", f"{j.parent}_offset")
+        sub(pj, "socket_child_frame", f"{j.child}_offset")
+        coords = sub(pj, "coordinates")
+        c = sub(coords, "Coordinate", name=j.name)
+        sub(c, "default_value", "0")
+        sub(c, "range", vec(j.range))
+        sub(c, "clamped", "false")
+        frames = sub(pj, "frames")
         _offset_frame(frames, f"{j.parent}_offset", _body_path(j.parent), j.point, e)
         _offset_frame(frames, f"{j.child}_offset", _body_path(j.child), j.point, e)
-    _sub(jointset, "groups")
-    forceset = _sub(model, "ForceSet", name="forceset")
-    fobjs = _sub(forceset, "objects")
+    sub(jointset, "groups")
+    forceset = sub(model, "ForceSet", name="forceset")
+    fobjs = sub(forceset, "objects")
     straight = []
     joint_of = {j.name: f"{j.name}_joint" for j in skel.joints}
     for t in pm.tendons:
-        act = _sub(fobjs, "PathActuator", name=t.name)
-        _sub(act, "min_control", "0")
-        _sub(act, "max_control", "10000")
+        act = sub(fobjs, "PathActuator", name=t.name)
+        sub(act, "min_control", "0")
+        sub(act, "max_control", "10000")
         if t.name in fits:
             f = fits[t.name]
-            path = _sub(act, "FunctionBasedPath", name="path")
-            _sub(
+            path = sub(act, "FunctionBasedPath", name="path")
+            sub(
                 path,
                 "coordinate_paths",
                 " ".join(
                     f"/jointset/{joint_of[JOINT_NAMES[c]]}/{JOINT_NAMES[c]}" for c in f.coordinates
                 ),
             )
-            lf = _sub(path, "length_function")
-            poly = _sub(lf, "MultivariatePolynomialFunction")
-            _sub(poly, "coefficients", _vec(f.coefficients))
-            _sub(poly, "dimension", str(len(f.coordinates)))
-            _sub(poly, "order", str(f.order))
+            lf = sub(path, "length_function")
+            poly = sub(lf, "MultivariatePolynomialFunction")
+            sub(poly, "coefficients", vec(f.coefficients))
+            sub(poly, "dimension", str(len(f.coordinates)))
+            sub(poly, "order", str(f.order))
         else:
             straight.append(t.name)
-            path = _sub(act, "GeometryPath", name="path")
-            pps = _sub(path, "PathPointSet")
-            pobjs = _sub(pps, "objects")
+            path = sub(act, "GeometryPath", name="path")
+            pps = sub(path, "PathPointSet")
+            pobjs = sub(pps, "objects")
             for k, pname in enumerate(_path_points(t)):
                 p = t.point(pname)
-                pp = _sub(pobjs, "PathPoint", name=f"{t.name}_{k}_{pname}")
-                _sub(pp, "socket_parent_frame", _body_path(p.body))
-                _sub(pp, "location", _vec(p.position))
-            _sub(pps, "groups")
-        _sub(act, "optimal_force", repr(t.pcsa[pcsa_set] * 1e4 * SIGMA0_N_PER_CM2))
+                pp = sub(pobjs, "PathPoint", name=f"{t.name}_{k}_{pname}")
+                sub(pp, "socket_parent_frame", _body_path(p.body))
+                sub(pp, "location", vec(p.position))
+            sub(pps, "groups")
+        sub(act, "optimal_force", repr(t.pcsa[pcsa_set] * 1e4 * SIGMA0_N_PER_CM2))
     for j in skel.joints:
-        ca = _sub(fobjs, "CoordinateActuator", name=f"reserve_{j.name}")
-        _sub(ca, "min_control", "-10000")
-        _sub(ca, "max_control", "10000")
-        _sub(ca, "coordinate", j.name)
-        _sub(ca, "optimal_force", repr(RESERVE_NM))
-    _sub(forceset, "groups")
-    ET.indent(doc, space="\t")
-    xml = '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode")
+        ca = sub(fobjs, "CoordinateActuator", name=f"reserve_{j.name}")
+        sub(ca, "min_control", "-10000")
+        sub(ca, "max_control", "10000")
+        sub(ca, "coordinate", j.name)
+        sub(ca, "optimal_force", repr(RESERVE_NM))
+    sub(forceset, "groups")
     approx = tuple(
         t.name for t in pm.tendons if t.name in straight and any(b.kind != "A" for b in t.blocks)
     )
-    return OsimExport(xml + "\n", fits, tuple(straight), approx, mesh_files)
-
-
-# ------------------------------------------------------------------------- one posture
-
-
-def _write_storage(path: Path, name: str, columns: Sequence[str], rows) -> None:
-    with open(path, "w") as fh:
-        fh.write(f"{name}\nversion=1\nnRows={len(rows)}\nnColumns={len(columns)}\n")
-        fh.write("inDegrees=no\nendheader\n")
-        fh.write("\t".join(columns) + "\n")
-        for r in rows:
-            fh.write("\t".join(f"{v:.15g}" for v in r) + "\n")
-
-
-#: Rows of the constant-posture coordinates file (static optimization's spline filter needs at
-#: least 6) and its time step [s].
-N_ROWS, DT_S = 11, 0.1
-
-
-def surface_joints(pm: PathModel) -> dict[str, str]:
-    """fivelink surface (cmc, mp, ip) -> the OpenSim joint whose reaction is that surface's:
-    the first joint distal of the surface's proximal bone."""
-    skel = pm.thumb.skeleton
-    return {
-        s: next(f"{j.name}_joint" for j in skel.joints if j.parent == skel.surfaces[s].proximal)
-        for s in ("cmc", "mp", "ip")
-    }
-
-
-def write_osim_setup(
-    pm: PathModel,
-    posture: Posture,
-    outdir: Path,
-    *,
-    q: np.ndarray | None = None,
-    load_n: float = 10.0,
-    model_file: str = "thumb.osim",
-) -> list[Path]:
-    """Coordinates (.mot), external load (.xml + .mot), and static optimization and joint
-    reaction setups for ``posture`` in ``outdir``; run them there, in that order:
-    ``opensim-cmd run-tool setup_so.xml`` then ``opensim-cmd run-tool setup_jr.xml`` (joint
-    reaction in its own run, fed the forces static optimization wrote: in one run it would
-    use other forces)."""
-    if posture.load is None:
-        raise InvalidValue(f"posture '{posture.name}' has no load")
-    outdir.mkdir(parents=True, exist_ok=True)
-    q = posture.q if q is None else np.asarray(q, dtype=float)
-    times = [k * DT_S for k in range(N_ROWS)]
-    end = times[-1]
-    written = []
-    coords = outdir / "coordinates.mot"
-    _write_storage(coords, "coordinates", ["time", *JOINT_NAMES], [[t, *q] for t in times])
-    load = posture.load
-    f = load_n * load.direction
-    lmot = outdir / "load.mot"
-    _write_storage(
-        lmot,
-        "load",
-        ["time", "load_vx", "load_vy", "load_vz", "load_px", "load_py", "load_pz"],
-        [[t, *f, *load.point] for t in times],
-    )
-    el = ET.Element("OpenSimDocument", Version="40600")
-    ext = _sub(el, "ExternalLoads", name="external_loads")
-    objs = _sub(ext, "objects")
-    ef = _sub(objs, "ExternalForce", name="load")
-    _sub(ef, "applied_to_body", load.body)
-    _sub(ef, "force_expressed_in_body", load.body)
-    _sub(ef, "point_expressed_in_body", load.body)
-    _sub(ef, "force_identifier", "load_v")
-    _sub(ef, "point_identifier", "load_p")
-    _sub(ef, "data_source_name", "load.mot")
-    _sub(ext, "groups")
-    _sub(ext, "datafile", "load.mot")
-    written += [coords, lmot, _write_xml(el, outdir / "external_loads.xml")]
-    for kind in ("so", "jr"):
-        doc = ET.Element("OpenSimDocument", Version="40600")
-        tool = _sub(doc, "AnalyzeTool", name=f"thumb_{kind}")
-        _sub(tool, "model_file", model_file)
-        _sub(tool, "replace_force_set", "false")
-        _sub(tool, "results_directory", f"results_{kind}")
-        _sub(tool, "output_precision", "12")
-        _sub(tool, "initial_time", "0")
-        _sub(tool, "final_time", repr(end))
-        aset = _sub(tool, "AnalysisSet", name="Analyses")
-        aobjs = _sub(aset, "objects")
-        if kind == "so":
-            a = _sub(aobjs, "StaticOptimization", name="StaticOptimization")
-            _sub(a, "on", "true")
-            _sub(a, "start_time", "0")
-            _sub(a, "end_time", repr(end))
-            _sub(a, "use_model_force_set", "true")
-            _sub(a, "activation_exponent", "2")
-            _sub(a, "use_muscle_physiology", "true")
-            _sub(a, "optimizer_convergence_criterion", "1e-12")
-            _sub(a, "optimizer_max_iterations", "1000")
-        else:
-            joints = surface_joints(pm)
-            a = _sub(aobjs, "JointReaction", name="JointReaction")
-            _sub(a, "on", "true")
-            _sub(a, "start_time", "0")
-            _sub(a, "end_time", repr(end))
-            _sub(a, "forces_file", "results_so/thumb_so_StaticOptimization_force.sto")
-            _sub(a, "joint_names", " ".join(joints.values()))
-            _sub(a, "apply_on_bodies", " ".join("child" for _ in joints))
-            _sub(a, "express_in_frame", " ".join("ground" for _ in joints))
-        _sub(aset, "groups")
-        _sub(tool, "external_loads_file", "external_loads.xml")
-        _sub(tool, "coordinates_file", "coordinates.mot")
-        _sub(tool, "lowpass_cutoff_frequency_for_coordinates", "-1")
-        written.append(_write_xml(doc, outdir / f"setup_{kind}.xml"))
-    return written
-
-
-def _write_xml(root: ET.Element, path: Path) -> Path:
-    ET.indent(root, space="\t")
-    path.write_text(
-        '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-    )
-    return path
+    return OsimExport(document(doc), fits, tuple(straight), approx, mesh_files)

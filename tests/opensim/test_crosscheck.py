@@ -13,7 +13,7 @@ import pytest
 
 import fivelink as fl
 from fivelink.export import export_osim, write_osim_setup
-from fivelink.export.osim import surface_joints
+from fivelink.export.osim_setup import surface_joints
 
 HERE = Path(__file__).resolve().parent
 POSTURES = ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp")
