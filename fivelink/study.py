@@ -73,6 +73,17 @@ class Scenario:
             "axes": [f"{j}:" + ",".join(f"{k}={v}" for k, v in o.items()) for j, o in self.axes],
         }
 
+    def batch_settings(self) -> dict[str, object]:
+        """This scenario's solver settings as :func:`~fivelink.batch.solve_batch` takes them
+        (on paths that already carry its transfers and axis edits)."""
+        return {
+            "without": self.without,
+            "pcsa_scale": dict(self.pcsa_scale),
+            "criterion": self.criterion,
+            "sigma_max": self.sigma_max,
+            "pcsa_set": self.pcsa_set,
+        }
+
     def tendons(self, tendons: Sequence[Tendon]) -> tuple[Tendon, ...]:
         """The tendon set with this scenario's transfers."""
         return whatif.apply_transfers(tendons, self.transfers) if self.transfers else tuple(tendons)

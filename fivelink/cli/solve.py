@@ -79,14 +79,7 @@ def cmd_compare(args) -> int:
     from ..capacity.strength import strength_table
     from ..report.validation import format_validation, validate
 
-    sc = study.scenarios[-1]
-    settings = {
-        "without": sc.without,
-        "pcsa_scale": dict(sc.pcsa_scale),
-        "criterion": sc.criterion,
-        "sigma_max": sc.sigma_max,
-        "pcsa_set": sc.pcsa_set,
-    }
+    settings = study.scenarios[-1].batch_settings()
     by_name = {p.name: p for p in postures}
     print(
         "\n"
@@ -97,9 +90,7 @@ def cmd_compare(args) -> int:
         )
     )
 
-    print(
-        "\n" + strength_table(study.of(-1)[postures[0].name].paths, {p.name: p for p in postures})
-    )
+    print("\n" + strength_table(study.of(-1)[postures[0].name].paths, by_name))
     return 0
 
 
