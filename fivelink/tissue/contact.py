@@ -35,7 +35,9 @@ import numpy as np
 
 from .mesh import TriMesh
 
-FoundationLaw = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: force per face [N] from the penetration u [m], the area A [m^2] and, when the active surface
+#: carries one, its per-face total cartilage thickness [m] (else None: the law's own)
+FoundationLaw = Callable[[np.ndarray, np.ndarray, "np.ndarray | None"], np.ndarray]
 
 
 #: The length eq. 1's units imply (see module docstring) [m].
@@ -45,18 +47,23 @@ LOG_LAW_LENGTH = 1e-3
 def log_law(c: float, h: float) -> FoundationLaw:
     """Paper 000 eq. 1: c [N/m^3], h [m] (one layer's thickness)."""
 
-    def law(u: np.ndarray, area: np.ndarray) -> np.ndarray:
-        x = np.clip(u / (2.0 * h), 0.0, 1.0 - 1e-9)
+    def law(u: np.ndarray, area: np.ndarray, thickness: np.ndarray | None = None) -> np.ndarray:
+        both = 2.0 * h if thickness is None else thickness
+        x = np.clip(u / both, 0.0, 1.0 - 1e-9)
         return -c * LOG_LAW_LENGTH * area * np.log1p(-x)
 
     return law
 
 
-def linear_law(stiffness_pa: float, thickness: float) -> FoundationLaw:
-    """Blankevoort: sigma = S u / t; S [Pa] the aggregate modulus, t [m] the thickness."""
+def linear_law(stiffness_pa: float, thickness: float | None = None) -> FoundationLaw:
+    """Blankevoort: sigma = S u / t; S [Pa] the aggregate modulus, t [m] the total thickness
+    of both layers (or the active surface's per-face thickness, see :class:`ActiveSurface`)."""
 
-    def law(u: np.ndarray, area: np.ndarray) -> np.ndarray:
-        return stiffness_pa * np.maximum(u, 0.0) / thickness * area
+    def law(u: np.ndarray, area: np.ndarray, per_face: np.ndarray | None = None) -> np.ndarray:
+        t = per_face if per_face is not None else thickness
+        if t is None:
+            raise ValueError("linear_law needs a thickness: give one or a per-face thickness")
+        return stiffness_pa * np.maximum(u, 0.0) / t * area
 
     return law
 
@@ -163,15 +170,17 @@ class ContactResult:
 @dataclass(frozen=True)
 class ActiveSurface:
     """An active surface's face centroids, unit normals and areas (its body frame), computed
-    once."""
+    once; ``thickness``: per face, the total cartilage thickness of both layers [m] for a law
+    that takes it (None: the law's own)."""
 
     centroids: np.ndarray
     normals: np.ndarray
     areas: np.ndarray
+    thickness: np.ndarray | None = None
 
     @classmethod
-    def of(cls, mesh: TriMesh) -> ActiveSurface:
-        return cls(mesh.centroids, mesh.face_normals, mesh.areas)
+    def of(cls, mesh: TriMesh, thickness: np.ndarray | None = None) -> ActiveSurface:
+        return cls(mesh.centroids, mesh.face_normals, mesh.areas, thickness)
 
 
 def contact_wrench(
@@ -196,7 +205,8 @@ def contact_wrench(
     # only the active surface's faces that look at the passive surface spring
     on = (u > 0.0) & (fade > 0.0) & (np.einsum("ij,ij->i", n, m) < 0.0)
     f = np.zeros(len(u))
-    f[on] = law(u[on], area[on]) * fade[on]
+    per_face = None if surf.thickness is None else surf.thickness[on]
+    f[on] = law(u[on], area[on], per_face) * fade[on]
     vec = m * f[:, None]  # along the passive surface's local normal: a conservative pair
     at = c + 0.5 * np.maximum(u, 0.0)[:, None] * m
     force = vec.sum(axis=0)

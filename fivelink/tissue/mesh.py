@@ -103,3 +103,68 @@ def dilate(mesh: TriMesh, thickness: float, smooth: int = 3) -> TriMesh:
                 new[i] = 0.5 * v[i] + 0.5 * v[list(nbrs[i])].mean(axis=0)
         v = new
     return TriMesh(v, mesh.faces)
+
+
+def read_stl(path, scale: float = 1.0) -> TriMesh:
+    """A binary or ASCII STL file as a :class:`TriMesh` (coincident vertices merged to 1e-9 of
+    the file's unit), the coordinates times ``scale`` (e.g. 1e-3 for a file in mm)."""
+    import struct
+    from pathlib import Path
+
+    data = Path(path).read_bytes()
+    n = struct.unpack("<I", data[80:84])[0] if len(data) >= 84 else -1
+    if n >= 0 and len(data) == 84 + 50 * n:
+        rec = np.frombuffer(
+            data[84 : 84 + 50 * n],
+            dtype=np.dtype([("n", "<3f4"), ("v", "<9f4"), ("a", "<u2")]),
+        )
+        tri = rec["v"].reshape(-1, 3).astype(float)
+    else:
+        text = data.decode("ascii", errors="replace").split()
+        tri = np.array(
+            [
+                [float(text[i + 1]), float(text[i + 2]), float(text[i + 3])]
+                for i, w in enumerate(text)
+                if w == "vertex"
+            ]
+        )
+        if tri.size == 0 or len(tri) % 3:
+            raise ValueError("not an STL file (no complete triangles found)")
+    verts, inv = np.unique(np.round(tri, 9), axis=0, return_inverse=True)
+    return TriMesh(verts * scale, inv.reshape(-1, 3).astype(np.int64))
+
+
+def write_stl(path, mesh: TriMesh, scale: float = 1.0, header: str = "") -> None:
+    """``mesh`` as a binary STL file, the coordinates times ``scale`` (1e3: metres -> mm)."""
+    import struct
+    from pathlib import Path
+
+    tri = (mesh.vertices[mesh.faces] * scale).astype("<f4")
+    rec = np.zeros(len(tri), dtype=np.dtype([("n", "<3f4"), ("v", "<9f4"), ("a", "<u2")]))
+    rec["n"] = mesh.face_normals.astype("<f4")
+    rec["v"] = tri.reshape(-1, 9)
+    head = header.encode("ascii", errors="replace")[:80].ljust(80, b" ")
+    Path(path).write_bytes(head + struct.pack("<I", len(tri)) + rec.tobytes())
+
+
+def mass_properties(mesh: TriMesh, mass: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of mass [m] and inertia tensor about it [kg m^2] of the solid a closed,
+    outward ``mesh`` bounds, uniform density scaled to ``mass`` [kg] (signed tetrahedra from
+    the origin; exact for the polyhedron)."""
+    v = mesh.vertices[mesh.faces]
+    a, b, c = v[:, 0], v[:, 1], v[:, 2]
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    vol = det.sum() / 6.0
+    com = (det[:, None] * (a + b + c)).sum(axis=0) / (24.0 * vol)
+    # second moments: integral of x x^T over each tetrahedron (0, a, b, c)
+    s = a + b + c
+    cov = (
+        np.einsum("n,ni,nj->ij", det, s, s)
+        + np.einsum("n,ni,nj->ij", det, a, a)
+        + np.einsum("n,ni,nj->ij", det, b, b)
+        + np.einsum("n,ni,nj->ij", det, c, c)
+    ) / 120.0
+    rho = mass / vol
+    second = rho * cov - mass * np.outer(com, com)
+    inertia = np.trace(second) * np.eye(3) - second
+    return com, inertia

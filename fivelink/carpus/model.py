@@ -1,0 +1,385 @@
+"""The carpus model: cartilage maps, ligament fibres and the free scaphoid's mass properties,
+built from a geometry (:mod:`.geometry`) and the tissue data (``data/carpus/tissue.toml``).
+
+* Cartilage (paper 002 sec. II-B, after its ref. 7): for each articulating pair, every vertex
+  of one bone facing the other takes half its smallest distance to the other bone over the
+  postures as its layer's thickness (so the two layers "just touch" where the bones come
+  closest); the articular region is where that distance is within ``articular_within_mm`` of
+  the pair's smallest. The layer is the bone surface moved out along its vertex normals.
+* Contact (eq. 1-4): the scaphoid's layer facing each neighbour is the active surface, the
+  neighbour's layer the passive one, Blankevoort's linear law sigma = S u / t with t the two
+  layers' thickness (twice the active face's, the just-touching construction making them
+  equal where they meet).
+* Ligament fibres (eq. 5-8): insertions from the bundle definitions, wrapped minimum-length
+  paths (:mod:`fivelink.tissue.wrap`) at every posture, rest length ``rest_fraction`` of the
+  longest; tension K A strain^2 (stiffer by ``rigid_factor`` beyond ``limit_strain``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import DataFileError
+from ..io.toml import Table, read_toml
+from ..tissue.contact import ActiveSurface, ContactSurface, linear_law
+from ..tissue.mesh import TriMesh, mass_properties
+from ..tissue.sdf import SignedDistance, signed_distance
+from ..tissue.wrap import Placed, WrapPath, shortest_path
+from .geometry import BONES, MOVING, CarpusGeometry, load_geometry
+
+TISSUE_FILE = Path(__file__).resolve().parent.parent / "data" / "carpus" / "tissue.toml"
+MM = 1e-3
+#: A fibre's path considers the bones within this distance of its straight line [m].
+OBSTACLE_RANGE = 8e-3
+
+
+@dataclass(frozen=True)
+class Cartilage:
+    """One bone's layer facing another: the patch (bone mesh frame [m]) and per face the
+    layer's thickness [m]."""
+
+    bone: str
+    other: str
+    layer: TriMesh
+    thickness: np.ndarray  # per face, one layer [m]
+    area_mm2: float
+
+
+@dataclass(frozen=True)
+class Fibre:
+    """One ligament fibre: its bundle, the two insertions (bone, point in the bone's mesh
+    frame [m]), the obstacle bones its path considers, its length per posture [m] and rest
+    length [m]."""
+
+    bundle: str
+    bone_a: str
+    point_a: np.ndarray
+    bone_b: str
+    point_b: np.ndarray
+    obstacles: tuple[str, ...]
+    lengths: dict[str, float]
+    rest: float
+    paths: dict[str, WrapPath] = field(repr=False)
+
+    @property
+    def on_scaphoid(self) -> bool:
+        return MOVING in (self.bone_a, self.bone_b)
+
+
+@dataclass(frozen=True, eq=False)
+class CarpusModel:
+    """Everything the simulation needs (build with :func:`build_carpus_model`)."""
+
+    geometry: CarpusGeometry
+    sdf: dict[str, SignedDistance]
+    cartilage: dict[tuple[str, str], Cartilage]
+    contacts: tuple[tuple[str, ActiveSurface, ContactSurface], ...]  # (neighbour, scaphoid, its)
+    trims: dict[str, np.ndarray]  # per neighbour, the scaphoid layer's trim per face [m]
+    law: object
+    fibres: tuple[Fibre, ...]
+    bundles: tuple[str, ...]
+    mass: float
+    com: np.ndarray  # scaphoid centre of mass, its mesh frame [m]
+    inertia: np.ndarray  # about the COM, mesh-frame axes [kg m^2]
+    k_fibre: float  # K_lig x fibre area [N]
+    limit_strain: float
+    rigid_factor: float
+    clearance: float
+    tissue: dict
+    sources: dict[str, str]
+
+    def placed(self, bone: str, posture: str) -> Placed:
+        p = self.geometry.postures[posture][bone]
+        return Placed(self.sdf[bone], p.rotation, p.translation)
+
+    def tension(self, length: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        """Fibre tension [N] (eq. 5 with the fibre area, rigid beyond the limit)."""
+        e = np.maximum(length / rest - 1.0, 0.0)
+        lim = self.limit_strain
+        k = self.k_fibre
+        over = np.maximum(e - lim, 0.0)
+        # beyond the limit: the slope at the limit (2 k lim) times rigid_factor
+        return k * np.minimum(e, lim) ** 2 + k * 2.0 * lim * self.rigid_factor * over
+
+
+def _facing_distance(geo: CarpusGeometry, sdf, a: str, b: str):
+    """Per vertex of a: the smallest signed distance to b over the postures [m], and whether
+    the vertex faces b there."""
+    mesh = geo.meshes[a]
+    normals = mesh.vertex_normals
+    best = np.full(len(mesh.vertices), np.inf)
+    facing = np.full(len(mesh.vertices), -1.0)
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+    for poses in geo.postures.values():
+        pa, pb = poses[a], poses[b]
+        rel_r = pb.rotation.T @ pa.rotation
+        rel_t = pb.rotation.T @ (pa.translation - pb.translation)
+        if any(
+            np.allclose(rel_r, r, atol=1e-12) and np.allclose(rel_t, t, atol=1e-12) for r, t in seen
+        ):
+            continue
+        seen.append((rel_r, rel_t))
+        x = mesh.vertices @ rel_r.T + rel_t
+        d, g = sdf[b].at(x)
+        toward = -(g @ rel_r)  # to the nearest point of b, in a's frame
+        cos = np.einsum("ij,ij->i", normals, toward)
+        better = d < best
+        best = np.where(better, d, best)
+        facing = np.where(better, cos, facing)
+    return best, facing
+
+
+def _cartilage(geo, sdf, a, b, within, facing_cos, t_min) -> Cartilage:
+    d, cos = _facing_distance(geo, sdf, a, b)
+    ok = cos >= facing_cos
+    if not ok.any():
+        raise DataFileError(TISSUE_FILE, f"cartilage pair {a}-{b}: no vertex of {a} faces {b}")
+    d_pair = float(d[ok].min())
+    region = ok & (d <= d_pair + within)
+    mesh = geo.meshes[a]
+    t = np.where(region, np.maximum(0.5 * d, t_min), 0.0)
+    verts = mesh.vertices + t[:, None] * mesh.vertex_normals
+    keep = region[mesh.faces].all(axis=1)
+    faces = mesh.faces[keep]
+    used = np.unique(faces)
+    remap = -np.ones(len(verts), dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    layer = TriMesh(verts[used], remap[faces])
+    per_face = t[faces].mean(axis=1)
+    return Cartilage(a, b, layer, per_face, float(layer.areas.sum() / MM**2))
+
+
+def _just_touching(geo, a, b, active: ActiveSurface, passive: ContactSurface):
+    """The active layer trimmed, face by face, by the largest overlap the contact measure
+    finds at any posture, so that the layers just touch across the postures in the model's own
+    measure (the offsets' discretization leaves overlaps of ~0.1 mm, worth newtons at 4 MPa).
+    Returns the trimmed surface and the trim per face [m]."""
+    field = passive.sampled()
+    trim = np.zeros(len(active.areas))
+    for _ in range(3):  # the field is not linear: repeat until no overlap is left
+        for poses in geo.postures.values():
+            pa, pb = poses[a], poses[b]
+            rel_r = pb.rotation.T @ pa.rotation
+            rel_t = pb.rotation.T @ (pa.translation - pb.translation)
+            n = active.normals @ rel_r.T
+            c = (active.centroids - trim[:, None] * active.normals) @ rel_r.T + rel_t
+            u, m, fade = field.at(c)
+            cos = -np.einsum("ij,ij->i", n, m)
+            on = (fade > 0) & (cos > 0) & (u > 0)
+            # moving back along the face normal lowers the depth along m by cos per metre
+            trim = np.where(on, trim + 1.05 * u / np.maximum(cos, 0.2), trim)
+    out = ActiveSurface(
+        active.centroids - trim[:, None] * active.normals,
+        active.normals,
+        active.areas,
+        active.thickness,
+    )
+    return out, trim
+
+
+def _site(geo: CarpusGeometry, sdf, spec: Table, fibres: int, band, width: float):
+    bone = spec.str("bone", BONES)
+    near = spec.str("near", BONES)
+    near_mm = spec.number("near_mm", positive=True)
+    ref = geo.reference
+    mesh = geo.meshes[bone]
+    world = geo.placed(bone, ref).vertices
+    pn = geo.postures[ref][near]
+    d, _ = sdf[near].at((world - pn.translation) @ pn.rotation)
+    cand = np.flatnonzero(d <= near_mm * MM)
+    if cand.size == 0:
+        raise spec.fail("near_mm", f"no vertex of {bone} lies within {near_mm:g} mm of {near}")
+    direction = geo.anatomical(spec.vector("dir", 3))
+    site = world[cand[np.argmax(world[cand] @ direction)]]
+    offsets = (np.linspace(-0.5, 0.5, fibres) if fibres > 1 else np.zeros(1)) * width
+    out = []
+    for s in offsets:
+        target = site + s * band
+        j = cand[np.argmin(np.linalg.norm(world[cand] - target, axis=1))]
+        out.append(j)
+    return bone, [mesh.vertices[j] for j in out], [mesh.vertex_normals[j] for j in out]
+
+
+def _obstacles(geo, sdf, a_world, b_world) -> tuple[str, ...]:
+    ref = geo.reference
+    line = np.linspace(a_world, b_world, 25)
+    keep = []
+    for bone in BONES:
+        p = geo.postures[ref][bone]
+        d, _ = sdf[bone].at((line - p.translation) @ p.rotation)
+        if d.min() < OBSTACLE_RANGE:
+            keep.append(bone)
+    return tuple(keep)
+
+
+def _fibre_paths(geo, sdf, bone_a, pa, bone_b, pb, obstacles, clearance):
+    """The fibre's wrapped path at every posture; each posture after the first starts from
+    the previous path carried along with bone a (a warm start: the path is the same wherever
+    the bones it meets moved together)."""
+    lengths, paths = {}, {}
+    prev = None
+    for name, poses in geo.postures.items():
+        a = poses[bone_a].apply(pa)
+        b = poses[bone_b].apply(pb)
+        placed = [Placed(sdf[o], poses[o].rotation, poses[o].translation) for o in obstacles]
+        start = None
+        if prev is not None:
+            old_pose, nodes = prev
+            local = (nodes - old_pose.translation) @ old_pose.rotation
+            start = poses[bone_a].apply(local)
+        path = shortest_path(a, b, placed, clearance=clearance, start=start)
+        lengths[name], paths[name] = path.length, path
+        prev = (poses[bone_a], path.nodes)
+    return lengths, paths
+
+
+def _cache_key(geo: CarpusGeometry) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted(geo.directory.rglob("*")):
+        if f.is_file() and f.suffix in (".toml", ".stl"):
+            h.update(f.name.encode() + f.read_bytes())
+    here = Path(__file__).resolve().parent
+    for f in (
+        TISSUE_FILE,
+        here / "model.py",
+        here.parent / "tissue" / "wrap.py",
+        here.parent / "tissue" / "sdf.py",
+    ):
+        h.update(f.read_bytes())
+    return h.hexdigest()[:32]
+
+
+def _cache_file(geo: CarpusGeometry) -> Path:
+    from ..kernel.build import cache_dir
+
+    return cache_dir() / f"carpus-{_cache_key(geo)}.pkl"
+
+
+def _load_cache(path: Path) -> dict:
+    """The cached signed distances, contact grids and fibre paths (keyed by the geometry, the
+    tissue data and the code that makes them); a damaged file counts as none."""
+    import pickle
+
+    if path.is_file():
+        try:
+            data = pickle.loads(path.read_bytes())
+            if isinstance(data, dict):
+                return data
+        except Exception:  # noqa: BLE001 - a damaged cache file is rebuilt
+            pass
+    return {}
+
+
+def _store_cache(path: Path, data: dict) -> None:
+    import pickle
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_bytes(pickle.dumps(data))
+        tmp.replace(path)
+    except OSError:
+        pass
+
+
+@cache
+def build_carpus_model(geometry_dir: str | None = None) -> CarpusModel:
+    """The model for a geometry directory (default: the shipped myo-sim carpus). The signed
+    distances, contact grids and fibre paths (~15 s to compute) are cached on disk."""
+    geo = load_geometry(geometry_dir)
+    raw = read_toml(TISSUE_FILE)
+    root = Table(TISSUE_FILE, raw)
+    cache_path = _cache_file(geo)
+    cached = _load_cache(cache_path)
+    sdf = cached.get("sdf") or {b: signed_distance(m) for b, m in geo.meshes.items()}
+    ct = root.table("cartilage")
+    within = ct.number("articular_within_mm", positive=True) * MM
+    fcos = ct.number("facing_cos")
+    t_min = ct.number("min_thickness_mm", positive=True) * MM
+    pairs = ct.get("pairs")
+    cart: dict[tuple[str, str], Cartilage] = {}
+    for a, b in pairs:
+        if a not in BONES or b not in BONES:
+            raise ct.fail("pairs", f"{a}-{b}: bones are {', '.join(BONES)}")
+        cart[(a, b)] = _cartilage(geo, sdf, a, b, within, fcos, t_min)
+        cart[(b, a)] = _cartilage(geo, sdf, b, a, within, fcos, t_min)
+    contacts, trims = [], {}
+    for (a, b), c in cart.items():
+        if a == MOVING:
+            passive = ContactSurface(cart[(b, a)].layer)
+            if b in cached.get("grids", {}):
+                passive._grid = cached["grids"][b]
+            active, trim = _just_touching(
+                geo, a, b, ActiveSurface.of(c.layer, 2.0 * c.thickness), passive
+            )
+            contacts.append((b, active, passive))
+            trims[b] = trim
+    law = linear_law(ct.number("S_MPa", positive=True) * 1e6)
+    lt = root.table("ligaments")
+    clearance = lt.number("clearance_mm", positive=True) * MM
+    rest_fraction = lt.number("rest_fraction", positive=True)
+    specs, bundles = [], []
+    for bt in root.tables("bundle"):
+        name = bt.str("name")
+        if name in bundles:
+            raise bt.fail("name", f"bundle {name!r} is defined twice")
+        n = int(bt.number("fibres", positive=True))
+        band = geo.anatomical(bt.vector("band", 3))
+        width = bt.number("width_mm", positive=True) * MM
+        bone_a, pts_a, nrm_a = _site(geo, sdf, bt.table("a"), n, band, width)
+        bone_b, pts_b, nrm_b = _site(geo, sdf, bt.table("b"), n, band, width)
+        bundles.append(name)
+        ref = geo.reference
+        for k in range(n):
+            pa = pts_a[k] + clearance * nrm_a[k]
+            pb = pts_b[k] + clearance * nrm_b[k]
+            obst = _obstacles(
+                geo, sdf, geo.postures[ref][bone_a].apply(pa), geo.postures[ref][bone_b].apply(pb)
+            )
+            specs.append((name, bone_a, pa, bone_b, pb, obst))
+
+    def compute():
+        return [
+            _fibre_paths(geo, sdf, ba, pa, bb, pb, obst, clearance)
+            for _, ba, pa, bb, pb, obst in specs
+        ]
+
+    solved = cached.get("paths") or compute()
+    if not cached:
+        grids = {b: passive.sampled() for b, _, passive in contacts}
+        _store_cache(cache_path, {"sdf": sdf, "grids": grids, "paths": solved})
+    fibres = [
+        Fibre(name, ba, pa, bb, pb, obst, lengths, rest_fraction * max(lengths.values()), paths)
+        for (name, ba, pa, bb, pb, obst), (lengths, paths) in zip(specs, solved, strict=True)
+    ]
+    mass = root.table("scaphoid").number("mass_g", positive=True) * 1e-3
+    com, inertia = mass_properties(geo.meshes[MOVING], mass)
+    sources = dict(geo.sources)
+    sources["tissue"] = str(raw.get("source", ""))
+    return CarpusModel(
+        geometry=geo,
+        sdf=sdf,
+        cartilage=cart,
+        contacts=tuple(contacts),
+        trims=trims,
+        law=law,
+        fibres=tuple(fibres),
+        bundles=tuple(bundles),
+        mass=mass,
+        com=com,
+        inertia=inertia,
+        k_fibre=lt.number("K_N_per_m2", positive=True)
+        * lt.number("fibre_area_mm2", positive=True)
+        * MM**2,
+        limit_strain=lt.number("limit_strain", positive=True),
+        rigid_factor=lt.number("rigid_factor", positive=True),
+        clearance=clearance,
+        tissue=raw,
+        sources=sources,
+    )

@@ -1,0 +1,494 @@
+"""The free scaphoid among five fixed bones: its wrench, two integrators, the paper's checks.
+
+* :func:`wrench`: cartilage contact with each neighbour (Blankevoort, eq. 1-4), the ligament
+  fibres' insertion and wrap forces (eq. 5-8) and gravity, about the centre of mass.
+* :func:`simulate`: all bones fixed at a posture but the scaphoid (paper sec. II-C), which
+  starts at rest there. Two integrators:
+
+  - ``bdf`` (default): Newton-Euler of the 3 g scaphoid with the tissue's viscous drag
+    (``tissue.toml``, an estimate), SciPy's stiff, error-controlled BDF.
+  - ``euler``: the paper's explicit forward Euler at 0.01 s with its penalty factor 0.005.
+    The paper does not define its penalty method. fivelink's reading: the steps are
+    quasi-static (inertia dropped: the scaphoid moves at the drag's terminal speed under the
+    net wrench, which the paper's slow motions, 5 mm in 15 s, imply), and inter-penetration
+    is resisted by the cartilage law scaled by the penalty factor. Explicit Euler at 0.01 s
+    is unstable on the full cartilage stiffness for either form (a 3 g body on ~2e4 N/m:
+    period ~2.4 ms); the scaled contact is stable.
+
+  The fibres' wrapped paths are re-solved every ``update_s`` of simulated time (warm-started);
+  between updates their wrap contacts move with their bones (:class:`fivelink.tissue.wrap.ViaPath`).
+* Motion is reported as the paper does: the total helical-axis motion from start to end, the
+  translation along the axis [mm] and the rotation about it [deg], the axis oriented with a
+  non-negative component along the carpus's radial direction (+ rotation: the scaphoid
+  flexes, for the flexion-extension axis; + translation: radially).
+* ``dislocated``: the centre of mass ends more than ``dislocated_mm`` from its start.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import FivelinkError, InvalidValue
+from ..tissue.contact import contact_wrench
+from ..tissue.wrap import Placed, ViaPath, shortest_path, via_path
+from .geometry import BONES, MOVING
+from .model import CarpusModel, build_carpus_model
+
+MM = 1e-3
+I_S = BONES.index(MOVING)
+#: gravity directions by name: anatomical components [radial, distal, palmar] of the carpus
+GRAVITY = {
+    "palmar": (0.0, 0.0, 1.0),
+    "dorsal": (0.0, 0.0, -1.0),
+    "radial": (1.0, 0.0, 0.0),
+    "ulnar": (-1.0, 0.0, 0.0),
+    "distal": (0.0, 1.0, 0.0),
+    "proximal": (0.0, -1.0, 0.0),
+}
+METHODS = ("bdf", "euler")
+#: iterations of a warm-started path re-solution (the bones moved by micrometres)
+RESOLVE_ITER = 30
+
+
+def _rotvec(w: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(w).as_matrix()
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _carpal_frame(model: CarpusModel, posture: str) -> np.ndarray:
+    """The lunate's rotation at a posture (the carpus's frame: gravity names refer to it)."""
+    return model.geometry.postures[posture]["lunate"].rotation
+
+
+def gravity_vector(model: CarpusModel, posture: str, direction: str | None) -> np.ndarray:
+    """The scaphoid's weight [N] pointing ``direction`` of the carpus at ``posture``."""
+    if direction in (None, "none", "off"):
+        return np.zeros(3)
+    if direction not in GRAVITY:
+        raise InvalidValue(
+            f"unknown gravity direction {direction!r}; valid: {', '.join(GRAVITY)}, none"
+        )
+    g = model.tissue["simulation"]["gravity_m_s2"]
+    return (
+        model.mass
+        * g
+        * (_carpal_frame(model, posture) @ model.geometry.anatomical(GRAVITY[direction]))
+    )
+
+
+@dataclass
+class Fibres:
+    """The ligament fibres that touch the scaphoid, as points on bones (updated in place by
+    :meth:`resolve`), with the static ones' lengths."""
+
+    model: CarpusModel
+    posture: str
+    dynamic: list[int]
+    paths: list  # WrapPath per dynamic fibre (the last solution)
+    via: ViaPath
+    rest: np.ndarray  # per dynamic fibre [m]
+    _last: tuple | None = None
+
+    @classmethod
+    def start(cls, model: CarpusModel, posture: str) -> Fibres:
+        dyn = [
+            k
+            for k, f in enumerate(model.fibres)
+            if f.on_scaphoid
+            or (
+                MOVING in f.obstacles
+                and (f.paths[posture].contact == f.obstacles.index(MOVING)).any()
+            )
+        ]
+        paths = [model.fibres[k].paths[posture] for k in dyn]
+        obj = cls(model, posture, dyn, paths, None, np.array([model.fibres[k].rest for k in dyn]))  # type: ignore[arg-type]
+        rot, tr = placements(model, posture)
+        obj.via = obj._via(rot, tr)
+        return obj
+
+    def _via(self, rot, tr) -> ViaPath:
+        fib = [self.model.fibres[k] for k in self.dynamic]
+        return via_path(
+            [
+                (p, BONES.index(f.bone_a), BONES.index(f.bone_b))
+                for p, f in zip(self.paths, fib, strict=True)
+            ],
+            [[BONES.index(o) for o in f.obstacles] for f in fib],
+            rot,
+            tr,
+        )
+
+    def resolve(self, rot: np.ndarray, tr: np.ndarray) -> None:
+        """Re-solve the dynamic fibres' paths at the bones' placements (warm start); skipped
+        while the scaphoid has moved less than 1 um at its points since the last solution."""
+        if self._last is not None:
+            moved = (
+                np.abs(rot[I_S] - self._last[0]).max() * 0.02
+                + np.abs(tr[I_S] - self._last[1]).max()
+            )
+            if moved < 1e-6:
+                return
+        self._last = (rot[I_S].copy(), tr[I_S].copy())
+        new = []
+        for path, k in zip(self.paths, self.dynamic, strict=True):
+            f = self.model.fibres[k]
+            ia, ib = BONES.index(f.bone_a), BONES.index(f.bone_b)
+            a = rot[ia] @ f.point_a + tr[ia]
+            b = rot[ib] @ f.point_b + tr[ib]
+            placed = [
+                Placed(self.model.sdf[o], rot[BONES.index(o)], tr[BONES.index(o)])
+                for o in f.obstacles
+            ]
+            new.append(
+                shortest_path(a, b, placed, clearance=self.model.clearance, start=path.nodes)
+            )
+        self.paths = new
+        self.via = self._via(rot, tr)
+
+    def strains(self, rot, tr) -> np.ndarray:
+        world = self.via.world(rot, tr)
+        return self.via.lengths(world, len(self.dynamic)) / self.rest - 1.0
+
+
+def placements(model: CarpusModel, posture: str, rotation=None, position=None):
+    """(6, 3, 3) rotations and (6, 3) translations of the bones' mesh frames; the scaphoid
+    at (rotation, centre of mass ``position``) if given."""
+    poses = model.geometry.postures[posture]
+    rot = np.array([poses[b].rotation for b in BONES])
+    tr = np.array([poses[b].translation for b in BONES])
+    if rotation is not None:
+        rot[I_S] = rotation
+        tr[I_S] = position - rotation @ model.com
+    return rot, tr
+
+
+@dataclass(frozen=True)
+class Wrench:
+    force: np.ndarray  # [N], common frame
+    moment: np.ndarray  # [N m] about the centre of mass
+    contact: dict[str, np.ndarray]  # neighbour -> contact force on the scaphoid [N]
+    contact_area_mm2: float
+    ligament: np.ndarray  # sum of the fibres' forces on the scaphoid [N]
+
+
+def wrench(
+    model: CarpusModel,
+    rot: np.ndarray,
+    tr: np.ndarray,
+    fibres: Fibres | None,
+    weight: np.ndarray,
+    contact_scale: float = 1.0,
+) -> Wrench:
+    """The net force and moment on the scaphoid placed at (rot[I_S], tr[I_S])."""
+    r_s, t_s = rot[I_S], tr[I_S]
+    c = r_s @ model.com + t_s
+    force, moment = weight.copy(), np.zeros(3)
+    per, area = {}, 0.0
+    for name, active, passive in model.contacts:
+        k = BONES.index(name)
+        rb, tb = rot[k], tr[k]
+        res = contact_wrench(
+            active,
+            rb.T @ r_s,
+            rb.T @ (t_s - tb),
+            passive,
+            model.law,  # type: ignore[arg-type]
+            rb.T @ (c - tb),
+            sampled=True,
+        )
+        f, m = contact_scale * (rb @ res.force), contact_scale * (rb @ res.moment)
+        per[name] = f
+        area += res.area / MM**2
+        force += f
+        moment += m
+    lig = np.zeros(3)
+    if fibres is not None and fibres.dynamic:
+        world = fibres.via.world(rot, tr)
+        length = fibres.via.lengths(world, len(fibres.dynamic))
+        tension = model.tension(length, fibres.rest)
+        fp = fibres.via.forces(world, tension)
+        on = fibres.via.bone == I_S
+        lig = fp[on].sum(axis=0)
+        force += lig
+        moment += np.cross(world[on] - c, fp[on]).sum(axis=0)
+    return Wrench(force, moment, per, area, lig)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A simulated scaphoid: output times, poses, the total helical motion and its cost."""
+
+    posture: str
+    gravity: str
+    ligaments: bool
+    method: str
+    t: np.ndarray
+    rotations: np.ndarray  # (n, 3, 3)
+    positions: np.ndarray  # (n, 3) centre of mass [m]
+    translation_mm: float
+    rotation_deg: float
+    displacement_mm: float  # of the centre of mass, start to end
+    dislocated: bool
+    status_start: dict[str, str]
+    status_end: dict[str, str]
+    contact_area_mm2: np.ndarray
+    wall_s: float
+    n_rhs: int
+    fibres: Fibres | None = None  # the fibres at the end (for the page)
+
+    def to_dict(self) -> dict:
+        return {
+            "posture": self.posture,
+            "gravity": self.gravity,
+            "ligaments_on": self.ligaments,
+            "method": self.method,
+            "translation_mm": self.translation_mm,
+            "rotation_deg": self.rotation_deg,
+            "displacement_mm": self.displacement_mm,
+            "dislocated": self.dislocated,
+            "ligaments": self.status_end,
+            "ligaments_at_start": self.status_start,
+            "t_s": self.t.tolist(),
+            "com_mm": (self.positions / MM).tolist(),
+            "contact_area_mm2": self.contact_area_mm2.tolist(),
+            "simulated_s": float(self.t[-1]),
+            "wall_s": self.wall_s,
+            "rhs_evaluations": self.n_rhs,
+        }
+
+
+def helical(model: CarpusModel, posture: str, r0, c0, r1, c1) -> tuple[float, float]:
+    """Total helical-axis motion from (r0, c0) to (r1, c1): translation along the axis [mm]
+    and rotation about it [deg], the axis oriented radially (module docstring)."""
+    from scipy.spatial.transform import Rotation
+
+    rv = Rotation.from_matrix(r1 @ r0.T).as_rotvec()
+    angle = float(np.linalg.norm(rv))
+    radial = _carpal_frame(model, posture) @ model.geometry.directions["radial"]
+    d = c1 - c0
+    if angle < 1e-12:
+        n = d / max(np.linalg.norm(d), 1e-300)
+        return float(np.linalg.norm(d) / MM) * (1 if n @ radial >= 0 else -1), 0.0
+    axis = rv / angle
+    if axis @ radial < 0:
+        axis, angle = -axis, -angle
+    return float(d @ axis / MM), float(np.degrees(angle))
+
+
+def status(model: CarpusModel, posture: str, fibres: Fibres | None, rot, tr) -> dict[str, str]:
+    """Per bundle: "limit" (a fibre at or beyond the limit strain), "active" (a fibre
+    stretched), else "slack"; fibres that do not touch the scaphoid at their posture length."""
+    strain: dict[str, list[float]] = {}
+    dyn = {} if fibres is None else dict(zip(fibres.dynamic, fibres.strains(rot, tr), strict=True))
+    for k, f in enumerate(model.fibres):
+        e = dyn.get(k, f.lengths[posture] / f.rest - 1.0)
+        strain.setdefault(f.bundle, []).append(e)
+    out = {}
+    for b, es in strain.items():
+        m = max(es)
+        out[b] = "limit" if m >= model.limit_strain - 1e-9 else ("active" if m > 0 else "slack")
+    return out
+
+
+def simulate(
+    model: CarpusModel | None = None,
+    *,
+    posture: str = "neutral",
+    gravity: str | None = "palmar",
+    ligaments: bool = True,
+    t_end: float = 6.0,
+    method: str = "bdf",
+    n_out: int = 61,
+    rtol: float = 1e-4,
+    euler_step: float | None = None,
+    penalty: float | None = None,
+    progress: bool = False,
+) -> Simulation:
+    """Release the scaphoid at ``posture`` under its weight toward ``gravity`` (see the module
+    docstring); ``ligaments``: with the fibres or without (the paper's neutral experiments).
+    ``euler_step`` [s], ``penalty``: the Euler scheme's, instead of the paper's (tissue.toml)."""
+    model = model or build_carpus_model()
+    if posture not in model.geometry.postures:
+        raise InvalidValue(
+            f"unknown posture {posture!r}; valid: {', '.join(model.geometry.postures)}"
+        )
+    if method not in METHODS:
+        raise InvalidValue(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise InvalidValue(f"--t-end must be a positive number of seconds, got {t_end}")
+    sim = model.tissue["simulation"]
+    weight = gravity_vector(model, posture, gravity)
+    rot0, tr0 = placements(model, posture)
+    r0 = rot0[I_S].copy()
+    c0 = r0 @ model.com + tr0[I_S]
+    fibres = Fibres.start(model, posture) if ligaments else None
+    st0 = status(model, posture, fibres, rot0, tr0)
+    drag = float(sim["drag_N_s_per_m"])
+    inertia = model.inertia
+    inv_i = np.linalg.inv(inertia)
+    counter = [0]
+    update = float(model.tissue["ligaments"]["update_s"])
+    t_out = np.linspace(0.0, t_end, n_out)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(t_end * 100), unit="cs", desc="simulated", leave=False)
+
+    def wrench_at(r, c, scale=1.0):
+        counter[0] += 1
+        rot, tr = placements(model, posture, r, c)
+        return wrench(model, rot, tr, fibres, weight, scale)
+
+    wall = time.perf_counter()
+    rs, cs = [r0], [c0]
+    times = [0.0]
+    if method == "bdf":
+        from scipy.integrate import solve_ivp
+
+        def rhs(_t, y):
+            c, q, v, w = y[0:3], y[3:7], y[7:10], y[10:13]
+            r = _quat_matrix(q)
+            wr = wrench_at(r, c)
+            f = wr.force - drag * v
+            mb = r.T @ wr.moment - (drag / model.mass) * (inertia @ w)
+            dw = inv_i @ (mb - np.cross(w, inertia @ w))
+            qw, qx, qy, qz = q / np.linalg.norm(q)
+            dq = 0.5 * np.array(
+                [
+                    -qx * w[0] - qy * w[1] - qz * w[2],
+                    qw * w[0] + qy * w[2] - qz * w[1],
+                    qw * w[1] - qx * w[2] + qz * w[0],
+                    qw * w[2] + qx * w[1] - qy * w[0],
+                ]
+            )
+            return np.concatenate([v, dq, f / model.mass, dw])
+
+        from scipy.spatial.transform import Rotation
+
+        x, y, z, w = Rotation.from_matrix(r0).as_quat()
+        state = np.concatenate([c0, [w, x, y, z], np.zeros(6)])
+        t = 0.0
+        atol = np.concatenate(
+            [np.full(3, 1e-8), np.full(4, 1e-6), np.full(3, 1e-6), np.full(3, 1e-3)]
+        )
+        while t < t_end - 1e-12:
+            t1 = min(t + update, t_end) if fibres is not None else t_end
+            sol = solve_ivp(
+                rhs, (t, t1), state, method="BDF", rtol=rtol, atol=atol, dense_output=True
+            )
+            if not sol.success:
+                raise FivelinkError(
+                    f"the carpus simulation did not converge at t = {t:.3f} s: {sol.message}"
+                )
+            for tk in t_out[(t_out > t) & (t_out <= t1 + 1e-12)]:
+                yk = sol.sol(tk)
+                rs.append(_quat_matrix(yk[3:7]))
+                cs.append(yk[0:3].copy())
+                times.append(float(tk))
+            state = sol.y[:, -1]
+            t = t1
+            if fibres is not None:
+                rot, tr = placements(model, posture, _quat_matrix(state[3:7]), state[0:3])
+                fibres.resolve(rot, tr)
+            if bar is not None:
+                bar.update(round(t * 100) - bar.n)
+    else:
+        dt = float(sim["euler_step_s"]) if euler_step is None else float(euler_step)
+        penalty = float(sim["penalty"]) if penalty is None else float(penalty)
+        b_rot = (drag / model.mass) * inertia
+        n_steps = int(round(t_end / dt))
+        r, c = r0.copy(), c0.copy()
+        per_update = max(1, int(round(update / dt)))
+        out_every = max(1, int(round((t_end / (n_out - 1)) / dt)))
+        for k in range(1, n_steps + 1):
+            wr = wrench_at(r, c, penalty)
+            v = wr.force / drag
+            w_world = r @ np.linalg.solve(b_rot, r.T @ wr.moment)
+            c = c + dt * v
+            r = _rotvec(dt * w_world) @ r
+            if not np.all(np.isfinite(c)):
+                raise FivelinkError(
+                    f"the explicit Euler integration diverged at t = {k * dt:.2f} s"
+                )
+            if fibres is not None and k % per_update == 0:
+                fibres.resolve(*placements(model, posture, r, c))
+            if k % out_every == 0 or k == n_steps:
+                rs.append(r.copy())
+                cs.append(c.copy())
+                times.append(k * dt)
+            if bar is not None:
+                bar.update(round(k * dt * 100) - bar.n)
+    wall = time.perf_counter() - wall
+    if bar is not None:
+        bar.close()
+    rots, pos = np.array(rs), np.array(cs)
+    tmm, rdeg = helical(model, posture, r0, c0, rots[-1], pos[-1])
+    disp = float(np.linalg.norm(pos[-1] - c0) / MM)
+    rot_e, tr_e = placements(model, posture, rots[-1], pos[-1])
+    areas = []
+    for rr, cc in zip(rots, pos, strict=True):
+        rot_k, tr_k = placements(model, posture, rr, cc)
+        areas.append(wrench(model, rot_k, tr_k, None, np.zeros(3)).contact_area_mm2)
+    return Simulation(
+        posture,
+        gravity or "none",
+        ligaments,
+        method,
+        np.array(times),
+        rots,
+        pos,
+        tmm,
+        rdeg,
+        disp,
+        disp > float(sim["dislocated_mm"]),
+        st0,
+        status(model, posture, fibres, rot_e, tr_e),
+        np.array(areas),
+        wall,
+        counter[0],
+        fibres,
+    )
+
+
+def parameter_check(model: CarpusModel | None = None) -> list[dict]:
+    """Paper experiment 1: the net force and moment of contact and ligaments on the scaphoid
+    at each posture, where it was imaged (no gravity)."""
+    model = model or build_carpus_model()
+    rows = []
+    for posture in model.geometry.postures:
+        rot, tr = placements(model, posture)
+        fib = Fibres.start(model, posture)
+        w = wrench(model, rot, tr, fib, np.zeros(3))
+        st = status(model, posture, fib, rot, tr)
+        rows.append(
+            {
+                "posture": posture,
+                "force_N": float(np.linalg.norm(w.force)),
+                "moment_Nmm": float(np.linalg.norm(w.moment) / MM),
+                "contact_N": float(np.linalg.norm(sum(w.contact.values()))),
+                "ligament_N": float(np.linalg.norm(w.ligament)),
+                "contact_area_mm2": w.contact_area_mm2,
+                "ligaments_active": sum(s != "slack" for s in st.values()),
+            }
+        )
+    return rows
+
+
+ExperimentFn = Callable[..., Simulation]

@@ -1,0 +1,210 @@
+"""``fivelink carpus check | simulate | paper``: the carpus model of paper 002."""
+
+from __future__ import annotations
+
+import json
+
+from .args import check_output_path
+
+
+def _model(args):
+    from ..carpus import build_carpus_model
+
+    return build_carpus_model(args.geometry)
+
+
+def _sim_row(label, s, paper=None, seen=None):
+    row = [
+        label,
+        f"{s.translation_mm:+.2f}",
+        f"{s.rotation_deg:+.2f}",
+        f"{s.displacement_mm:.2f}",
+        "dislocated" if s.dislocated else "stays",
+    ]
+    if paper is not None:
+        row += [f"{paper[0]:+.2f}", f"{paper[1]:+.2f}", seen]
+    return row + [f"{s.t[-1]:g}", f"{s.wall_s:.1f}"]
+
+
+def cmd_carpus(args) -> int:
+    from ..report.tables import format_table
+
+    if getattr(args, "html", None):
+        check_output_path(args.html, (".html",), "--html")
+    model = _model(args)
+    if args.what == "check":
+        from ..carpus import parameter_check
+        from ..carpus.experiments import PAPER_CHECK
+
+        rows = parameter_check(model)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+            return 0
+        table = [
+            [
+                r["posture"],
+                f"{r['force_N']:.3f}",
+                f"{r['moment_Nmm']:.3f}",
+                f"{r['contact_N']:.3f}",
+                f"{r['ligament_N']:.3f}",
+                f"{r['contact_area_mm2']:.1f}",
+                str(r["ligaments_active"]),
+            ]
+            for r in rows
+        ]
+        print(
+            format_table(
+                [
+                    "posture",
+                    "net force [N]",
+                    "net moment [N·mm]",
+                    "contact [N]",
+                    "ligaments [N]",
+                    "contact area [mm²]",
+                    "bundles taut",
+                ],
+                table,
+            )
+        )
+        import numpy as np
+
+        f = np.array([r["force_N"] for r in rows])
+        m = np.array([r["moment_Nmm"] for r in rows])
+        pf, pm = PAPER_CHECK["force_N"], PAPER_CHECK["moment"]
+        print(
+            f"net force {f.mean():.3f} ± {f.std(ddof=1):.3f} N, moment {m.mean():.3f} ± {m.std(ddof=1):.3f} N·mm "
+            f"(paper: {pf[0]} ± {pf[1]} N, {pm[0]} ± {pm[1]} 'Nm'; the scaphoid's weight {model.mass * 9.81:.3f} N)"
+        )
+        return 0
+    if args.what == "paper":
+        from ..carpus import run_experiments
+
+        runs = run_experiments(model, progress=args.progress)
+        if args.json:
+            print(
+                json.dumps(
+                    [
+                        {"experiment": lbl, "paper": list(p), "paper_outcome": seen, **s.to_dict()}
+                        for lbl, s, p, seen in runs
+                    ]
+                )
+            )
+            return 0
+        print(
+            format_table(
+                [
+                    "experiment",
+                    "translation [mm]",
+                    "rotation [deg]",
+                    "COM moved [mm]",
+                    "outcome",
+                    "paper [mm]",
+                    "paper [deg]",
+                    "paper",
+                    "simulated [s]",
+                    "wall [s]",
+                ],
+                [_sim_row(lbl, s, p, seen) for lbl, s, p, seen in runs],
+            )
+        )
+        last = runs[-1][1]
+        print(
+            "experiment 4, ligaments at the start -> end: "
+            + ", ".join(
+                f"{b} {last.status_start[b]}->{last.status_end[b]}"
+                for b in model.bundles
+                if last.status_start[b] != "slack" or last.status_end[b] != "slack"
+            )
+        )
+        return 0
+    from ..carpus import simulate
+
+    s = simulate(
+        model,
+        posture=args.pose,
+        gravity=args.gravity,
+        ligaments=not args.no_ligaments,
+        t_end=args.t_end,
+        method=args.method,
+        progress=args.progress,
+    )
+    if args.html:
+        from ..carpus.view import write_carpus_html
+
+        write_carpus_html(model, s, s.fibres, args.html)
+    if args.json:
+        d = s.to_dict()
+        print(json.dumps(d))
+        return 0
+    print(
+        format_table(
+            [
+                "run",
+                "translation [mm]",
+                "rotation [deg]",
+                "COM moved [mm]",
+                "outcome",
+                "simulated [s]",
+                "wall [s]",
+            ],
+            [
+                _sim_row(
+                    f"{s.posture}, gravity {s.gravity}, ligaments {'on' if s.ligaments else 'off'}, {s.method}",
+                    s,
+                )
+            ],
+        )
+    )
+    taut = {b: v for b, v in s.status_end.items() if v != "slack"}
+    print(
+        "ligaments at the end: " + (", ".join(f"{b} {v}" for b, v in taut.items()) or "all slack")
+    )
+    if args.html:
+        print(f"wrote {args.html} (page)")
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``carpus`` to the subparsers ``sub``."""
+    from ..carpus.sim import GRAVITY, METHODS
+    from .args import Parser
+
+    p = sub.add_parser("carpus", help="the carpus model (paper 002): check | simulate | paper")
+    cs = p.add_subparsers(dest="what", required=True, parser_class=Parser)
+    pc = cs.add_parser("check", help="net force and moment on the scaphoid at each imaged posture")
+    pp = cs.add_parser("paper", help="the paper's experiments 2-4 against its figures")
+    ps = cs.add_parser("simulate", help="release the scaphoid at a posture under gravity")
+    ps.add_argument(
+        "--pose",
+        default="neutral",
+        help="the start posture (default neutral; see `fivelink carpus check`)",
+    )
+    ps.add_argument(
+        "--gravity",
+        default="palmar",
+        choices=(*GRAVITY, "none"),
+        help="the weight's direction in the carpus (default palmar)",
+    )
+    ps.add_argument(
+        "--no-ligaments",
+        action="store_true",
+        help="without the ligament fibres (the paper's experiments 2 and 3)",
+    )
+    ps.add_argument("--t-end", type=float, default=6.0, help="simulated time [s] (default 6)")
+    ps.add_argument(
+        "--method",
+        choices=METHODS,
+        default="bdf",
+        help="bdf (stiff, error-controlled; default) or euler (the paper's)",
+    )
+    ps.add_argument("--html", default=None, metavar="FILE", help="the animated page")
+    for q in (pc, pp, ps):
+        q.add_argument(
+            "--geometry",
+            default=None,
+            metavar="DIR",
+            help="a geometry directory (geometry.toml + meshes; default: the myo-sim carpus)",
+        )
+        q.add_argument("--json", action="store_true", help="print JSON")
+        q.add_argument("--progress", action="store_true", help="a progress bar on stderr")
+        q.set_defaults(func=cmd_carpus)

@@ -1,0 +1,124 @@
+"""Signed distance to a closed bone surface, sampled on a regular grid.
+
+Within ``SDF_BAND`` of the surface the distance is to dense samples of the faces (a KD-tree)
+and its sign comes from the nearest sample's face normal (outward meshes: + outside,
+- inside), exact to the sampling for points near a smooth surface, which is where ligament
+paths and cartilage maps query it. Beyond the band, the grid cells connected to the grid's
+border are outside, the others inside, and the distance is the band plus the Euclidean
+distance transform to the band (a bound good to a cell). Trilinear look-ups return
+the distance and its gradient (the outward direction); outside the grid the distance grows as
+the distance to the grid's box plus the margin, with the gradient pointing away from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .mesh import TriMesh
+
+#: Grid spacing and margin around the mesh [m].
+SDF_SPACING = 0.5e-3
+SDF_MARGIN = 5.0e-3
+SDF_BAND = 2.0e-3
+
+
+def _face_samples(mesh: TriMesh, per_edge: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    k = per_edge
+    bary = np.array([(i, j) for i in range(k + 1) for j in range(k + 1 - i)], float) / k
+    tri = mesh.vertices[mesh.faces]
+    w0 = 1.0 - bary[:, 0] - bary[:, 1]
+    pts = (
+        tri[:, None, 0] * w0[None, :, None]
+        + tri[:, None, 1] * bary[None, :, 0, None]
+        + tri[:, None, 2] * bary[None, :, 1, None]
+    )
+    nrm = np.repeat(mesh.face_normals[:, None, :], len(bary), axis=1)
+    return pts.reshape(-1, 3), nrm.reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class SignedDistance:
+    """A bone's signed distance field in its mesh frame (build with :func:`signed_distance`)."""
+
+    origin: np.ndarray
+    spacing: float
+    counts: np.ndarray
+    values: np.ndarray  # (nx, ny, nz) [m]
+
+    def at(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance [m] (+ outside) and its unit gradient at ``points`` (n, 3)."""
+        g = (points - self.origin) / self.spacing
+        hi = self.counts - 1
+        gc = np.clip(g, 0.0, hi - 1e-9)
+        i = np.floor(gc).astype(int)
+        t = gc - i
+        v = self.values
+        c = [
+            [[v[i[:, 0] + a, i[:, 1] + b, i[:, 2] + e] for e in (0, 1)] for b in (0, 1)]
+            for a in (0, 1)
+        ]
+        tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
+        c00 = c[0][0][0] * (1 - tx) + c[1][0][0] * tx
+        c01 = c[0][0][1] * (1 - tx) + c[1][0][1] * tx
+        c10 = c[0][1][0] * (1 - tx) + c[1][1][0] * tx
+        c11 = c[0][1][1] * (1 - tx) + c[1][1][1] * tx
+        c0 = c00 * (1 - ty) + c10 * ty
+        c1 = c01 * (1 - ty) + c11 * ty
+        d = c0 * (1 - tz) + c1 * tz
+        gx = (
+            (c[1][0][0] - c[0][0][0]) * (1 - ty) * (1 - tz)
+            + (c[1][1][0] - c[0][1][0]) * ty * (1 - tz)
+            + (c[1][0][1] - c[0][0][1]) * (1 - ty) * tz
+            + (c[1][1][1] - c[0][1][1]) * ty * tz
+        )
+        gy = (c10 - c00) * (1 - tz) + (c11 - c01) * tz
+        gz = c1 - c0
+        grad = np.stack([gx, gy, gz], axis=1)
+        # beyond the grid: add the distance to its box
+        out = g - gc
+        far = np.linalg.norm(out, axis=1) * self.spacing
+        grad = np.where(far[:, None] > 0, out, grad)
+        grad /= np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-300)
+        return d + far, grad
+
+
+def signed_distance(
+    mesh: TriMesh, spacing: float = SDF_SPACING, margin: float = SDF_MARGIN
+) -> SignedDistance:
+    """The signed distance field of a closed, outward-oriented ``mesh`` [m] on a grid."""
+    from scipy.spatial import cKDTree
+
+    pts_s, nrm_s = _face_samples(mesh)
+    lo = mesh.vertices.min(axis=0) - margin
+    hi = mesh.vertices.max(axis=0) + margin
+    n = np.ceil((hi - lo) / spacing).astype(int) + 1
+    axes = [lo[k] + spacing * np.arange(n[k]) for k in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    from scipy.ndimage import distance_transform_edt, label
+
+    d, j = cKDTree(pts_s).query(grid, distance_upper_bound=SDF_BAND, workers=-1)
+    near = np.isfinite(d)
+    jj = np.where(near, j, 0)
+    side = np.einsum("ij,ij->i", grid - pts_s[jj], nrm_s[jj])
+    values = np.where(side >= 0, d, -d)
+    far = ~near.reshape(n)
+    lab, _ = label(far)
+    border = np.unique(
+        np.concatenate(
+            [
+                lab[0].ravel(),
+                lab[-1].ravel(),
+                lab[:, 0].ravel(),
+                lab[:, -1].ravel(),
+                lab[:, :, 0].ravel(),
+                lab[:, :, -1].ravel(),
+            ]
+        )
+    )
+    outside = np.isin(lab, border[border > 0])
+    extra = SDF_BAND + distance_transform_edt(far) * spacing
+    values = values.reshape(n)
+    values = np.where(far, np.where(outside, extra, -extra), values)
+    return SignedDistance(lo, spacing, n, values)

@@ -1,0 +1,160 @@
+"""The carpus model (paper 002): geometry input, just-touching cartilage, ligament rest
+lengths and law, rest without load, integrator agreement, determinism, the command line."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from fivelink.carpus import build_carpus_model, load_geometry, parameter_check, simulate
+from fivelink.carpus.geometry import BONES, DEFAULT_DIR
+from fivelink.cli import main
+from fivelink.exceptions import DataFileError, InvalidValue
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_carpus_model()
+
+
+def test_default_geometry_has_every_bone_in_every_posture():
+    g = load_geometry()
+    assert set(g.meshes) == set(BONES)
+    assert g.reference == "neutral" and len(g.postures) == 8
+    for poses in g.postures.values():
+        for p in poses.values():
+            np.testing.assert_allclose(p.rotation @ p.rotation.T, np.eye(3), atol=1e-9)
+    assert "one block" in g.limitation  # MyoArm's carpus, said in the data
+
+
+def test_geometry_errors_name_the_problem(tmp_path):
+    with pytest.raises(DataFileError, match="no geometry.toml"):
+        load_geometry(tmp_path)
+    d = tmp_path / "g"
+    shutil.copytree(DEFAULT_DIR, d)
+    text = (d / "geometry.toml").read_text()
+    (d / "geometry.toml").write_text(
+        text.replace(
+            "[postures.extension.scaphoid]\nrotation = [[1.0",
+            "[postures.extension.scaphoid]\nrotation = [[2.0",
+            1,
+        )
+    )
+    with pytest.raises(DataFileError, match="rotation matrix"):
+        load_geometry(d)
+    (d / "geometry.toml").write_text(text)
+    stl = d / "meshes" / "trapezoid.stl"
+    data = stl.read_bytes()
+    import struct
+
+    n = struct.unpack("<I", data[80:84])[0]
+    stl.write_bytes(
+        data[:80] + struct.pack("<I", n - 1) + data[84 : 84 + 50 * (n - 1)]
+    )  # a face off
+    with pytest.raises(DataFileError, match="not closed"):
+        load_geometry(d)
+
+
+def test_cartilage_just_touches_at_the_imaged_postures(model):
+    weight = model.mass * 9.81
+    for row in parameter_check(model):
+        # the paper's check: the net wrench where the bone was imaged is of the order of its weight
+        assert row["contact_N"] < weight, row
+        assert row["force_N"] < 5 * weight, row
+
+
+def test_rest_lengths_and_the_ligament_law(model):
+    frac = model.tissue["ligaments"]["rest_fraction"]
+    lim = model.limit_strain
+    for f in model.fibres:
+        assert f.rest == pytest.approx(frac * max(f.lengths.values()), rel=1e-12)
+    rest = np.array([10e-3])
+    assert model.tension(np.array([9.9e-3]), rest)[0] == 0.0  # slack below the rest length
+    e = 0.05
+    assert model.tension(rest * (1 + e), rest)[0] == pytest.approx(model.k_fibre * e**2, rel=1e-9)
+    at, beyond = (
+        model.tension(rest * (1 + lim), rest)[0],
+        model.tension(rest * (1 + lim + 1e-3), rest)[0],
+    )
+    assert (beyond - at) / 1e-3 == pytest.approx(
+        2 * model.k_fibre * lim * model.rigid_factor, rel=1e-6
+    )
+    assert len(model.bundles) == 15
+    assert all(3 <= sum(f.bundle == b for f in model.fibres) <= 4 for b in model.bundles)
+
+
+def test_without_gravity_or_ligaments_the_scaphoid_stays(model):
+    s = simulate(model, posture="neutral", gravity="none", ligaments=False, t_end=0.5)
+    assert s.displacement_mm < 1e-9 and abs(s.rotation_deg) < 1e-9
+
+
+def test_the_two_integrators_agree_on_experiment_2(model):
+    kw = dict(posture="neutral", gravity="palmar", ligaments=False, t_end=0.1)
+    bdf = simulate(model, **kw)
+    euler = simulate(model, method="euler", euler_step=1e-4, penalty=1.0, **kw)
+    assert bdf.displacement_mm > 0.05  # it moved
+    assert euler.displacement_mm == pytest.approx(bdf.displacement_mm, rel=0.03)
+    assert euler.rotation_deg == pytest.approx(bdf.rotation_deg, rel=0.05, abs=0.05)
+
+
+def test_simulation_is_deterministic(model):
+    kw = dict(posture="extension", gravity="palmar", ligaments=True, t_end=0.3)
+    a, b = simulate(model, **kw).to_dict(), simulate(model, **kw).to_dict()
+    for d in (a, b):
+        d.pop("wall_s")
+    assert a == b
+
+
+def test_bad_inputs(model):
+    with pytest.raises(InvalidValue, match="unknown posture"):
+        simulate(model, posture="bogus")
+    with pytest.raises(InvalidValue, match="gravity"):
+        simulate(model, gravity="up")
+    with pytest.raises(InvalidValue, match="t-end"):
+        simulate(model, t_end=-1.0)
+
+
+def test_cli_check_and_simulate(capsys, tmp_path):
+    assert main(["carpus", "check", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["posture"] for r in rows][0] == "neutral" and len(rows) == 8
+    page = tmp_path / "c.html"
+    assert (
+        main(
+            [
+                "carpus",
+                "simulate",
+                "--pose",
+                "extension",
+                "--gravity",
+                "palmar",
+                "--t-end",
+                "0.3",
+                "--json",
+                "--html",
+                str(page),
+            ]
+        )
+        == 0
+    )
+    d = json.loads(capsys.readouterr().out)
+    for key in (
+        "translation_mm",
+        "rotation_deg",
+        "dislocated",
+        "ligaments",
+        "simulated_s",
+        "wall_s",
+    ):
+        assert key in d
+    assert set(d["ligaments"].values()) <= {"active", "limit", "slack"}
+    assert d["simulated_s"] == pytest.approx(0.3)
+    assert page.stat().st_size > 100_000
+    assert main(["carpus", "simulate", "--pose", "bogus"]) != 0
+    err = capsys.readouterr().err
+    assert (
+        "unknown posture" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    )
