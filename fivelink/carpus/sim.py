@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import FivelinkError, InvalidValue
+from ..tissue.body import matrix_to_quat, quat_rate
+from ..tissue.body import quat_to_matrix as _quat_matrix
 from ..tissue.contact import contact_wrench
 from ..tissue.wrap import Placed, ViaPath, shortest_path, via_path
 from .geometry import BONES, MOVING
@@ -58,17 +60,6 @@ def _rotvec(w: np.ndarray) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     return Rotation.from_rotvec(w).as_matrix()
-
-
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def _carpal_frame(model: CarpusModel, posture: str) -> np.ndarray:
@@ -369,21 +360,10 @@ def simulate(
             f = wr.force - drag * v
             mb = r.T @ wr.moment - (drag / model.mass) * (inertia @ w)
             dw = inv_i @ (mb - np.cross(w, inertia @ w))
-            qw, qx, qy, qz = q / np.linalg.norm(q)
-            dq = 0.5 * np.array(
-                [
-                    -qx * w[0] - qy * w[1] - qz * w[2],
-                    qw * w[0] + qy * w[2] - qz * w[1],
-                    qw * w[1] - qx * w[2] + qz * w[0],
-                    qw * w[2] + qx * w[1] - qy * w[0],
-                ]
-            )
+            dq = quat_rate(q, w)
             return np.concatenate([v, dq, f / model.mass, dw])
 
-        from scipy.spatial.transform import Rotation
-
-        x, y, z, w = Rotation.from_matrix(r0).as_quat()
-        state = np.concatenate([c0, [w, x, y, z], np.zeros(6)])
+        state = np.concatenate([c0, matrix_to_quat(r0), np.zeros(6)])
         t = 0.0
         atol = np.concatenate(
             [np.full(3, 1e-8), np.full(4, 1e-6), np.full(3, 1e-6), np.full(3, 1e-3)]

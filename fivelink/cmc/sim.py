@@ -27,6 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidValue
+from ..tissue.body import matrix_to_quat as _matrix_to_quat
+from ..tissue.body import quat_rate
+from ..tissue.body import quat_to_matrix as _quat_to_matrix
 from . import muscle as hill
 from .model import CmcModel, build_cmc_model
 
@@ -52,24 +55,6 @@ class Start:
     residual_force_n: float  # net force on MC1 at the start pose [N]
     residual_moment_nmm: float  # net moment [N mm]
     moved_mm: float  # equilibrium search: distance from the reference position
-
-
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _matrix_to_quat(r: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    x, y, z, w = Rotation.from_matrix(r).as_quat()
-    return np.array([w, x, y, z])
 
 
 def wrench(
@@ -290,16 +275,7 @@ def simulate(
         mb = rot.T @ moment
         iw = model.inertia * w
         dw = inv_i * (mb - np.cross(w, iw))
-        qn = q / np.linalg.norm(q)
-        qw, qx, qy, qz = qn
-        dq = 0.5 * np.array(
-            [
-                -qx * w[0] - qy * w[1] - qz * w[2],
-                qw * w[0] + qy * w[2] - qz * w[1],
-                qw * w[1] - qx * w[2] + qz * w[0],
-                qw * w[2] + qx * w[1] - qy * w[0],
-            ]
-        )
+        dq = quat_rate(q, w)
         return np.concatenate([v, dq, force / model.mass, dw])
 
     y0 = np.concatenate([start.position, _matrix_to_quat(start.rotation), np.zeros(6)])

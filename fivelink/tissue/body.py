@@ -1,0 +1,39 @@
+"""The free rigid body both soft-tissue models move (the CMC1 model's first metacarpal, the
+carpus model's scaphoid): unit quaternions (w, x, y, z) and their rate from the body angular
+velocity."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """The rotation matrix of a quaternion (normalised first)."""
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(r: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(r).as_quat()
+    return np.array([w, x, y, z])
+
+
+def quat_rate(q: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """dq/dt for the body angular velocity w (body frame) [rad/s]."""
+    qw, qx, qy, qz = q / np.linalg.norm(q)
+    return 0.5 * np.array(
+        [
+            -qx * w[0] - qy * w[1] - qz * w[2],
+            qw * w[0] + qy * w[2] - qz * w[1],
+            qw * w[1] - qx * w[2] + qz * w[0],
+            qw * w[2] + qx * w[1] - qy * w[0],
+        ]
+    )
