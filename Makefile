@@ -22,6 +22,7 @@ test: $(BIN)/fivelink
 bench: $(BIN)/fivelink
 	$(BIN)/python benchmarks/bench_solve.py
 	$(BIN)/python benchmarks/bench_cmc.py
+	$(BIN)/python benchmarks/bench_carpus.py
 
 # OpenSim 4.6 in its own venv (its wheel cannot share a process with casadi's).
 OSIM := .venv-opensim

@@ -1,0 +1,30 @@
+"""``make bench``: the carpus model's speed (paper 002: each simulation under 2 minutes on an
+AMD Athlon 64 X2 at 2 GHz). The model build (cold: signed distances, contact grids and the
+fibres' wrapped paths at every posture, then cached on disk; warm: from the cache) and each of
+the paper's experiments 2-4 (BDF), this machine."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+
+t0 = time.perf_counter()
+import os  # noqa: E402
+
+with tempfile.TemporaryDirectory() as cold:
+    os.environ["FIVELINK_CACHE_DIR"] = cold
+    from fivelink.carpus import model as cm
+
+    cm.build_carpus_model(None)
+    t1 = time.perf_counter()
+    cm.build_carpus_model.cache_clear()
+    model = cm.build_carpus_model(None)
+    t2 = time.perf_counter()
+    print(f"carpus model build: cold {t1 - t0:.1f} s, warm (disk cache) {t2 - t1:.1f} s")
+    from fivelink.carpus import run_experiments
+
+    for label, s, paper, seen in run_experiments(model):
+        print(
+            f"experiment {label}: {s.t[-1]:g} s simulated in {s.wall_s:.1f} s wall "
+            f"({s.method}, {s.n_rhs} evaluations; paper: < 120 s)"
+        )
