@@ -23,7 +23,7 @@ with tempfile.TemporaryDirectory() as cold:
     print(f"carpus model build: cold {t1 - t0:.1f} s, warm (disk cache) {t2 - t1:.1f} s")
     from fivelink.carpus import run_experiments
 
-    for label, s, paper, seen in run_experiments(model):
+    for label, s, _paper, _seen in run_experiments(model):
         print(
             f"experiment {label}: {s.t[-1]:g} s simulated in {s.wall_s:.1f} s wall "
             f"({s.method}, {s.n_rhs} evaluations; paper: < 120 s)"
