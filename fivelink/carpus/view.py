@@ -8,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..colours import force_colour
-from ..view.scene import BONE_COLOUR, ColourBar, Mesh, Scene, Tube
+from ..view.scene import BONE_COLOUR, Mesh, Scene, Tube
+from ..view.tissue import pressure_meshes, tissue_scene
 from .geometry import BONES, MOVING
 
 MM = 1e-3
@@ -46,13 +47,11 @@ def carpus_scene(model, sim, fibres) -> Scene:
         pmax = max(pmax, float(res.pressure.max()))
     for name, p in pressures:
         layer = model.cartilage[(MOVING, name)].layer
-        levels = np.digitize(p / pmax, [1e-9, 0.25, 0.5, 0.75])
-        for lv in range(1, 5):
-            faces = layer.faces[levels == lv]
-            if len(faces):
-                items[f"{ROOT}/scaphoid/contact_{name}_{lv}"] = Mesh(
-                    layer.vertices - model.com, faces, force_colour(lv / 4), 0.9
-                )
+        items.update(
+            pressure_meshes(
+                f"{ROOT}/scaphoid/contact_{name}_", layer.vertices - model.com, layer.faces, p, pmax
+            )
+        )
     tension = {}
     if fibres is not None and fibres.dynamic:
         world = fibres.via.world(rot, tr)
@@ -80,18 +79,7 @@ def carpus_scene(model, sim, fibres) -> Scene:
         f"carpus, {sim.posture}, gravity {sim.gravity}, ligaments {'on' if sim.ligaments else 'off'}: "
         f"{sim.translation_mm:+.2f} mm, {sim.rotation_deg:+.2f} deg in {sim.t[-1]:g} s (animated)"
     )
-    return Scene(
-        items,
-        1.0,
-        1.0,
-        1.0,
-        title,
-        legend,
-        sim.positions[0],
-        (),
-        ColourBar("tension [N]", fmax),
-        "meshes",
-    )
+    return tissue_scene(items, title, legend, sim.positions[0], fmax)
 
 
 def write_carpus_html(model, sim, fibres, path) -> None:

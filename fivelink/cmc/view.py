@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..colours import force_colour
-from ..view.scene import BONE_COLOUR, ColourBar, Mesh, Scene
+from ..view.scene import BONE_COLOUR, Mesh, Scene
+from ..view.tissue import pressure_meshes, tissue_scene
 
 MM = 1e-3
 ROOT = "fivelink/cmc"
@@ -41,11 +42,9 @@ def cmc_scene(model, start, sim, fmax: float) -> Scene:
     contact = model.contact(rot, pos)
     cart = model.mc1_cartilage
     pmax = max(float(contact.pressure.max()), 1e-9)
-    levels = np.digitize(contact.pressure / pmax, [1e-9, 0.25, 0.5, 0.75])
-    for k in range(1, 5):
-        faces = cart.faces[levels == k]
-        if len(faces):
-            items[f"{ROOT}/mc1/contact{k}"] = Mesh(cart.vertices, faces, force_colour(k / 4), 0.9)
+    items.update(
+        pressure_meshes(f"{ROOT}/mc1/contact", cart.vertices, cart.faces, contact.pressure, pmax)
+    )
     legend = (
         (
             f"MC1 cartilage in contact at the end: light -> dark = up to {pmax / 1e6:.2f} MPa",
@@ -60,18 +59,7 @@ def cmc_scene(model, start, sim, fmax: float) -> Scene:
         f"CMC1, {sim.t[-1]:g} s: abduction {sim.abduction_deg[-1]:+.1f}, flexion "
         f"{sim.flexion_deg[-1]:+.1f}, pronation {sim.pronation_deg[-1]:+.1f} deg (animated)"
     )
-    return Scene(
-        items,
-        1.0,
-        1.0,
-        1.0,
-        title,
-        legend,
-        start.position,
-        (),
-        ColourBar("tension [N]", fmax),
-        "meshes",
-    )
+    return tissue_scene(items, title, legend, start.position, fmax)
 
 
 def _pose(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:

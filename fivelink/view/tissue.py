@@ -1,0 +1,30 @@
+"""Pieces of the soft-tissue models' pages (:mod:`fivelink.cmc.view`, :mod:`fivelink.carpus.view`):
+cartilage faces in contact in four pressure bands, and the page's scene."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..colours import force_colour
+from .scene import ColourBar, Mesh, Scene
+
+
+def pressure_meshes(
+    prefix: str, vertices: np.ndarray, faces: np.ndarray, pressure: np.ndarray, pmax: float
+) -> dict[str, Mesh]:
+    """The faces in contact (pressure > 0 [Pa]) in four bands up to ``pmax``, as meshes named
+    ``{prefix}{band}``, light to dark."""
+    levels = np.digitize(pressure / pmax, [1e-9, 0.25, 0.5, 0.75])
+    out = {}
+    for k in range(1, 5):
+        sel = faces[levels == k]
+        if len(sel):
+            out[f"{prefix}{k}"] = Mesh(vertices, sel, force_colour(k / 4), 0.9)
+    return out
+
+
+def tissue_scene(items: dict, title: str, legend: tuple, centre: np.ndarray, fmax: float) -> Scene:
+    """A soft-tissue page's scene: meshes, a legend, a colour bar of tension up to ``fmax`` [N]."""
+    return Scene(
+        items, 1.0, 1.0, 1.0, title, legend, centre, (), ColourBar("tension [N]", fmax), "meshes"
+    )
