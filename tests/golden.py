@@ -1,5 +1,5 @@
 """Golden values: the numbers the README and ``fivelink report`` / ``compare-paper`` print,
-pinned so that a refactor that changes one fails loudly (``tests/test_golden.py``).
+and the carpus model's static ones, pinned so that a refactor that changes one fails loudly (``tests/test_golden.py``).
 
 Regenerating is a deliberate act, after a change whose effect on the numbers is understood and
 written down: ``make golden`` (= ``python -m tests.golden --write``).
@@ -61,7 +61,24 @@ def compute() -> dict:
             sc.label: {p: _outcome_values(o) for p, o in study.of(sc.label).items()}
             for sc in study.scenarios
         }
+    out["carpus"] = _carpus()
     return out
+
+
+def _carpus() -> dict:
+    """The carpus model's static numbers (paper 002's experiment 1, the fibres' rest lengths):
+    no integration, so they are exact functions of the geometry, data and code."""
+    from fivelink.carpus import build_carpus_model, parameter_check
+
+    model = build_carpus_model()
+    check = {
+        r["posture"]: {"net_force_N": r["force_N"], "net_moment_Nmm": r["moment_Nmm"]}
+        for r in parameter_check(model)
+    }
+    return {
+        "check": check,
+        "rest_length_sum_mm": float(sum(f.rest for f in model.fibres) * 1e3),
+    }
 
 
 if __name__ == "__main__":

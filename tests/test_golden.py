@@ -1,5 +1,5 @@
 """The printed numbers must not drift: every force, reaction and ratio of the default model, the
-spherical CMC and a what-if, against ``tests/reference/golden.json``."""
+spherical CMC and a what-if, and the carpus model's experiment 1 and rest lengths, against ``tests/reference/golden.json``."""
 
 from __future__ import annotations
 
