@@ -121,25 +121,9 @@ def test_cli_check_and_simulate(capsys, tmp_path):
     assert main(["carpus", "check", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["posture"] for r in rows][0] == "neutral" and len(rows) == 8
-    page = tmp_path / "c.html"
-    assert (
-        main(
-            [
-                "carpus",
-                "simulate",
-                "--pose",
-                "extension",
-                "--gravity",
-                "palmar",
-                "--t-end",
-                "0.3",
-                "--json",
-                "--html",
-                str(page),
-            ]
-        )
-        == 0
-    )
+    page, plot = tmp_path / "c.html", tmp_path / "c.png"
+    argv = ["carpus", "simulate", "--pose", "extension", "--gravity", "palmar", "--t-end", "0.3"]
+    assert main([*argv, "--json", "--html", str(page), "--plot", str(plot)]) == 0
     d = json.loads(capsys.readouterr().out)
     for key in (
         "translation_mm",
@@ -152,9 +136,10 @@ def test_cli_check_and_simulate(capsys, tmp_path):
         assert key in d
     assert set(d["ligaments"].values()) <= {"active", "limit", "slack"}
     assert d["simulated_s"] == pytest.approx(0.3)
-    assert page.stat().st_size > 100_000
+    assert page.stat().st_size > 100_000 and plot.stat().st_size > 10_000
     assert main(["carpus", "simulate", "--pose", "bogus"]) != 0
     err = capsys.readouterr().err
-    assert (
-        "unknown posture" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
-    )
+    assert "unknown posture" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert main([*argv, "--plot", str(tmp_path / "c.txt")]) != 0  # checked before any work
+    assert "--plot" in capsys.readouterr().err

@@ -8,8 +8,17 @@ from .args import check_output_path
 
 
 def _model(args):
-    from ..carpus import build_carpus_model
+    import sys
 
+    from ..carpus import build_carpus_model
+    from ..carpus.geometry import load_geometry
+    from ..carpus.model import _cache_file
+
+    if not _cache_file(load_geometry(args.geometry)).is_file():
+        print(
+            "building the carpus model (first run for this geometry: ~15 s; cached afterwards)",
+            file=sys.stderr,
+        )
     return build_carpus_model(args.geometry)
 
 
@@ -30,7 +39,11 @@ def cmd_carpus(args) -> int:
     from ..report.tables import format_table
 
     if getattr(args, "html", None):
-        check_output_path(args.html, (".html",), "--html")
+        check_output_path(args.html, (".html", ".htm"), "--html")
+    if getattr(args, "plot", None):
+        from .args import FIGURE_SUFFIXES
+
+        check_output_path(args.plot, FIGURE_SUFFIXES, "--plot")
     model = _model(args)
     if args.what == "check":
         from ..carpus import parameter_check
@@ -132,6 +145,8 @@ def cmd_carpus(args) -> int:
         from ..carpus.view import write_carpus_html
 
         write_carpus_html(model, s, s.fibres, args.html)
+    if args.plot:
+        _plot(model, s, args.plot)
     if args.json:
         d = s.to_dict()
         print(json.dumps(d))
@@ -159,9 +174,35 @@ def cmd_carpus(args) -> int:
     print(
         "ligaments at the end: " + (", ".join(f"{b} {v}" for b, v in taut.items()) or "all slack")
     )
-    if args.html:
-        print(f"wrote {args.html} (page)")
+    for path, what in ((args.plot, "plot"), (args.html, "page")):
+        if path:
+            print(f"wrote {path} ({what})")
     return 0
+
+
+def _plot(model, s, path) -> None:
+    """The scaphoid's centre displacement [mm] and helical rotation from its start [deg]
+    against time."""
+    import numpy as np
+
+    from ..carpus.sim import helical
+    from ..report.plots import pyplot, save_figure
+
+    plt = pyplot()
+    disp = np.linalg.norm(s.positions - s.positions[0], axis=1) * 1e3
+    rot = [
+        helical(model, s.posture, s.rotations[0], s.positions[0], r, c)[1]
+        for r, c in zip(s.rotations, s.positions, strict=True)
+    ]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(s.t, disp, label="centre of mass moved [mm]")
+    ax.plot(s.t, rot, label="helical rotation [deg]")
+    ax.set_xlabel("time [s]")
+    ax.set_title(
+        f"scaphoid: {s.posture}, gravity {s.gravity}, ligaments {'on' if s.ligaments else 'off'} ({s.method})"
+    )
+    ax.legend()
+    save_figure(fig, path, quiet=True)
 
 
 def register(sub) -> None:
@@ -198,6 +239,9 @@ def register(sub) -> None:
         help="bdf (stiff, error-controlled; default) or euler (the paper's)",
     )
     ps.add_argument("--html", default=None, metavar="FILE", help="the animated page")
+    ps.add_argument(
+        "--plot", default=None, metavar="FILE", help="motion against time (PNG, SVG or PDF)"
+    )
     for q in (pc, pp, ps):
         q.add_argument(
             "--geometry",

@@ -80,19 +80,27 @@ class GridField:
 
     def at(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         g = (points - self.origin) / self.spacing
-        i = np.floor(g).astype(int)
+        i = np.floor(g).astype(np.int64)
         inside = np.all((i >= 0) & (i < self.counts - 1), axis=1)
         i = np.clip(i, 0, self.counts - 2)
         t = np.clip(g - i, 0.0, 1.0)
-        v = self.values
-        out = np.zeros((len(points), 5))
-        for dx in (0, 1):
-            wx = t[:, 0] if dx else 1.0 - t[:, 0]
-            for dy in (0, 1):
-                wy = t[:, 1] if dy else 1.0 - t[:, 1]
-                for dz in (0, 1):
-                    wz = t[:, 2] if dz else 1.0 - t[:, 2]
-                    out += (wx * wy * wz)[:, None] * v[i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz]
+        ny, nz = int(self.counts[1]), int(self.counts[2])
+        flat = self.values.reshape(-1, 5)
+        base = (i[:, 0] * ny + i[:, 1]) * nz + i[:, 2]
+        corners = np.array(
+            [(dx * ny + dy) * nz + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
+        )
+        vals = flat[base[:, None] + corners[None, :]]  # (n, 8, 5): one gather
+        tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
+        ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
+        w = np.empty((len(t), 8))
+        k = 0
+        for a in (ux, tx):
+            for b in (uy, ty):
+                ab = a * b
+                w[:, k], w[:, k + 1] = ab * uz, ab * tz
+                k += 2
+        out = np.einsum("nk,nkd->nd", w, vals)
         nrm = out[:, 1:4]
         nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
         fade = np.where(inside, out[:, 4], 0.0)
@@ -183,6 +191,15 @@ class ActiveSurface:
         return cls(mesh.centroids, mesh.face_normals, mesh.areas, thickness)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product (n, 3) x (n, 3), without np.cross's overhead."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def contact_wrench(
     active: TriMesh | ActiveSurface,
     rotation: np.ndarray,
@@ -210,7 +227,7 @@ def contact_wrench(
     vec = m * f[:, None]  # along the passive surface's local normal: a conservative pair
     at = c + 0.5 * np.maximum(u, 0.0)[:, None] * m
     force = vec.sum(axis=0)
-    moment = np.cross(at - about, vec).sum(axis=0)
+    moment = _cross(at - about, vec).sum(axis=0)
     return ContactResult(
         force,
         moment,
