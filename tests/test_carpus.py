@@ -143,3 +143,34 @@ def test_cli_check_and_simulate(capsys, tmp_path):
     assert len(err.strip().splitlines()) == 1
     assert main([*argv, "--plot", str(tmp_path / "c.txt")]) != 0  # checked before any work
     assert "--plot" in capsys.readouterr().err
+
+
+def test_the_batched_contact_equals_the_pairs_one_by_one(model):
+    from scipy.spatial.transform import Rotation
+
+    from fivelink.carpus.sim import I_S, placements, wrench
+    from fivelink.tissue.contact import contact_wrench
+
+    rot, tr = placements(model, "extension")
+    r = Rotation.from_rotvec([0.01, -0.02, 0.015]).as_matrix() @ rot[I_S]
+    c = r @ model.com + tr[I_S] + np.array([1e-4, -2e-4, 1.5e-4])  # pressed into its neighbours
+    rot, tr = placements(model, "extension", r, c)
+    w = wrench(model, rot, tr, None, np.zeros(3))
+    force, moment = np.zeros(3), np.zeros(3)
+    for name, active, passive in model.contacts:
+        k = BONES.index(name)
+        res = contact_wrench(
+            active,
+            rot[k].T @ rot[I_S],
+            rot[k].T @ (tr[I_S] - tr[k]),
+            passive,
+            model.law,
+            rot[k].T @ (c - tr[k]),
+            sampled=True,
+        )
+        force += rot[k] @ res.force
+        moment += rot[k] @ res.moment
+        np.testing.assert_allclose(w.contact[name], rot[k] @ res.force, rtol=1e-12, atol=1e-15)
+    assert np.linalg.norm(force) > 1.0  # a real contact load
+    np.testing.assert_allclose(w.force, force, rtol=1e-12)
+    np.testing.assert_allclose(w.moment, moment, rtol=1e-12, atol=1e-15)

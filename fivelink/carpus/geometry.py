@@ -157,6 +157,8 @@ def load_geometry(directory: str | Path | None = None) -> CarpusGeometry:
                     path,
                     f"postures.{name}.{b}.rotation must be a 3x3 rotation matrix (orthonormal, det +1)",
                 )
+            u, _, vt = np.linalg.svd(rot)
+            rot = u @ vt  # the nearest rotation: the file's digits leave ~1e-10 of skew
             key = "translation_mm" if bt.has("translation_mm") else "translation_m"
             tr = np.asarray(bt.vector(key, 3), dtype=float) * (1e-3 if key.endswith("mm") else 1.0)
             poses[b] = Pose(rot, tr)

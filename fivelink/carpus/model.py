@@ -18,14 +18,14 @@ built from a geometry (:mod:`.geometry`) and the tissue data (``data/carpus/tiss
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import DataFileError
 from ..io.toml import Table, read_toml
-from ..tissue.contact import ActiveSurface, ContactSurface, linear_law
+from ..tissue.contact import ActiveSurface, ContactSet, ContactSurface, linear_law
 from ..tissue.mesh import TriMesh, mass_properties
 from ..tissue.sdf import SignedDistance, signed_distance
 from ..tissue.wrap import Placed, WrapPath, shortest_path
@@ -91,6 +91,13 @@ class CarpusModel:
     clearance: float
     tissue: dict
     sources: dict[str, str]
+
+    @cached_property
+    def contact_set(self) -> ContactSet:
+        """The scaphoid's contact pairs, evaluated together."""
+        return ContactSet(
+            tuple(a for _, a, _ in self.contacts), tuple(p for _, _, p in self.contacts)
+        )
 
     def placed(self, bone: str, posture: str) -> Placed:
         p = self.geometry.postures[posture][bone]
@@ -248,8 +255,10 @@ def _cache_key(geo: CarpusGeometry) -> str:
     for f in (
         TISSUE_FILE,
         here / "model.py",
+        here / "geometry.py",
         here.parent / "tissue" / "wrap.py",
         here.parent / "tissue" / "sdf.py",
+        here.parent / "tissue" / "contact.py",
     ):
         h.update(f.read_bytes())
     return h.hexdigest()[:32]

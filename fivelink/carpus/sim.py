@@ -35,7 +35,6 @@ import numpy as np
 from ..exceptions import FivelinkError, InvalidValue
 from ..tissue.body import matrix_to_quat, quat_rate
 from ..tissue.body import quat_to_matrix as _quat_matrix
-from ..tissue.contact import contact_wrench
 from ..tissue.wrap import Placed, ViaPath, shortest_path, via_path
 from .geometry import BONES, MOVING
 from .model import CarpusModel, build_carpus_model
@@ -189,25 +188,20 @@ def wrench(
     """The net force and moment on the scaphoid placed at (rot[I_S], tr[I_S])."""
     r_s, t_s = rot[I_S], tr[I_S]
     c = r_s @ model.com + t_s
-    force, moment = weight.copy(), np.zeros(3)
-    per, area = {}, 0.0
-    for name, active, passive in model.contacts:
-        k = BONES.index(name)
-        rb, tb = rot[k], tr[k]
-        res = contact_wrench(
-            active,
-            rb.T @ r_s,
-            rb.T @ (t_s - tb),
-            passive,
-            model.law,  # type: ignore[arg-type]
-            rb.T @ (c - tb),
-            sampled=True,
-        )
-        f, m = contact_scale * (rb @ res.force), contact_scale * (rb @ res.moment)
-        per[name] = f
-        area += res.area / MM**2
-        force += f
-        moment += m
+    names = [name for name, _, _ in model.contacts]
+    ks = [BONES.index(n) for n in names]
+    f_c, m_c, area_m2, per_pair = model.contact_set.wrench(
+        [rot[k].T @ r_s for k in ks],
+        [rot[k].T @ (t_s - tr[k]) for k in ks],
+        [rot[k] for k in ks],
+        [tr[k] for k in ks],
+        model.law,  # type: ignore[arg-type]
+        c,
+    )
+    force = weight + contact_scale * f_c
+    moment = contact_scale * m_c
+    per = {n: contact_scale * per_pair[j] for j, n in enumerate(names)}
+    area = area_m2 / MM**2
     lig = np.zeros(3)
     if fibres is not None and fibres.dynamic:
         world = fibres.via.world(rot, tr)

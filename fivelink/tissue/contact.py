@@ -77,20 +77,39 @@ class GridField:
     spacing: float
     counts: np.ndarray
     values: np.ndarray  # (nx, ny, nz, 5)
+    _corners: np.ndarray = field(init=False, repr=False)
+    _flat: np.ndarray = field(init=False, repr=False)
+    _depth: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ny, nz = int(self.counts[1]), int(self.counts[2])
+        corners = np.array(
+            [(dx * ny + dy) * nz + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
+        )
+        object.__setattr__(self, "_corners", corners)
+        object.__setattr__(self, "_flat", self.values.reshape(-1, 5))
+        object.__setattr__(self, "_depth", np.ascontiguousarray(self.values[..., 0]).ravel())
+
+    def __getstate__(self):  # the derived arrays are rebuilt on loading
+        return {k: getattr(self, k) for k in ("origin", "spacing", "counts", "values")}
+
+    def __setstate__(self, state) -> None:
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
+        self.__post_init__()
 
     def at(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Depth [m] (> 0 below the surface), unit normal and fade at ``points``. Only the
+        points some of whose cell corners lie below the surface are interpolated in full (the
+        others' depth is <= 0 and they get normal 0 and fade 0: no contact either way)."""
         g = (points - self.origin) / self.spacing
         i = np.floor(g).astype(np.int64)
         inside = np.all((i >= 0) & (i < self.counts - 1), axis=1)
         i = np.clip(i, 0, self.counts - 2)
         t = np.clip(g - i, 0.0, 1.0)
         ny, nz = int(self.counts[1]), int(self.counts[2])
-        flat = self.values.reshape(-1, 5)
         base = (i[:, 0] * ny + i[:, 1]) * nz + i[:, 2]
-        corners = np.array(
-            [(dx * ny + dy) * nz + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
-        )
-        vals = flat[base[:, None] + corners[None, :]]  # (n, 8, 5): one gather
+        idx = base[:, None] + self._corners[None, :]
         tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
         ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
         w = np.empty((len(t), 8))
@@ -100,11 +119,17 @@ class GridField:
                 ab = a * b
                 w[:, k], w[:, k + 1] = ab * uz, ab * tz
                 k += 2
-        out = np.einsum("nk,nkd->nd", w, vals)
-        nrm = out[:, 1:4]
-        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
-        fade = np.where(inside, out[:, 4], 0.0)
-        return out[:, 0], nrm, fade
+        dc = self._depth[idx]
+        depth = np.einsum("nk,nk->n", w, dc)
+        nrm = np.zeros((len(t), 3))
+        fade = np.zeros(len(t))
+        cand = np.flatnonzero(inside & (dc.max(axis=1) > 0.0))
+        if cand.size:
+            out = np.einsum("nk,nkd->nd", w[cand], self._flat[idx[cand]][:, :, 1:])
+            m = out[:, 0:3]
+            nrm[cand] = m / np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
+            fade[cand] = out[:, 3]
+        return depth, nrm, fade
 
 
 #: The sampled field's spacing and margin around the surface [m].
@@ -235,3 +260,118 @@ def contact_wrench(
         float(u.max() if len(u) else 0.0),
         np.where(on, f / np.maximum(area, 1e-300), 0.0),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class ContactSet:
+    """Several (active, passive) surface pairs of one moving body evaluated together: one
+    trilinear look-up over all the pairs' faces (the passive grids stacked), for the same
+    result as :func:`contact_wrench` pair by pair with ``sampled=True``, at a fraction of the
+    per-call cost when each pair has a few hundred faces."""
+
+    actives: tuple[ActiveSurface, ...]
+    passives: tuple[ContactSurface, ...]
+    # derived in __post_init__: the stacked grids and per-face look-up data
+    _flat: np.ndarray = field(init=False, repr=False)
+    _depth: np.ndarray = field(init=False, repr=False)
+    _origin: np.ndarray = field(init=False, repr=False)
+    _spacing: np.ndarray = field(init=False, repr=False)
+    _hi: np.ndarray = field(init=False, repr=False)
+    _strides: np.ndarray = field(init=False, repr=False)
+    _offset: np.ndarray = field(init=False, repr=False)
+    _corners: np.ndarray = field(init=False, repr=False)
+    _slices: np.ndarray = field(init=False, repr=False)
+    _centroids: list = field(init=False, repr=False)
+    _normals: list = field(init=False, repr=False)
+    _areas: np.ndarray = field(init=False, repr=False)
+    _thick: np.ndarray | None = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        grids = [p.sampled() for p in self.passives]
+        sizes = [len(g._depth) for g in grids]
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        n = [len(a.areas) for a in self.actives]
+        rep = lambda x: np.repeat(np.asarray(x), n, axis=0)  # noqa: E731
+        stacked = {
+            "_flat": np.concatenate([g._flat for g in grids]),
+            "_depth": np.concatenate([g._depth for g in grids]),
+            "_origin": rep([g.origin for g in grids]),
+            "_spacing": rep([g.spacing for g in grids]),
+            "_hi": rep([g.counts - 1 for g in grids]),
+            "_strides": rep([[g.counts[1] * g.counts[2], g.counts[2], 1] for g in grids]),
+            "_offset": rep(offsets),
+            "_slices": np.concatenate([[0], np.cumsum(n)]).astype(np.int64),
+            "_centroids": [a.centroids for a in self.actives],
+            "_normals": [a.normals for a in self.actives],
+            "_areas": np.concatenate([a.areas for a in self.actives]),
+            "_thick": None
+            if any(a.thickness is None for a in self.actives)
+            else np.concatenate([a.thickness for a in self.actives]),
+        }
+        corners = np.concatenate(
+            [np.repeat(g._corners[None, :], k, axis=0) for g, k in zip(grids, n, strict=True)]
+        )
+        stacked["_corners"] = corners
+        for k, v in stacked.items():
+            object.__setattr__(self, k, v)
+
+    def wrench(
+        self,
+        rotations: list[np.ndarray],
+        translations: list[np.ndarray],
+        to_world: list[np.ndarray],
+        world_offsets: list[np.ndarray],
+        law: FoundationLaw,
+        about: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+        """Total force [N] and moment about ``about`` [N m] on the moving body, in the common
+        frame, the faces' area in contact [m^2] and the force per pair [N] (common frame):
+        pair k's active surface placed by (rotations[k], translations[k]) in its passive
+        surface's frame, which ``to_world[k]`` (rotation) and ``world_offsets[k]``
+        (translation) place in the common frame."""
+        sl = self._slices
+        c = np.concatenate(
+            [a @ r.T + t for a, r, t in zip(self._centroids, rotations, translations, strict=True)]
+        )
+        nrm = np.concatenate([a @ r.T for a, r in zip(self._normals, rotations, strict=True)])
+        g = (c - self._origin) / self._spacing[:, None]
+        i = np.floor(g).astype(np.int64)
+        hi = self._hi
+        inside = np.all((i >= 0) & (i < hi), axis=1)
+        i = np.clip(i, 0, hi - 1)
+        t = np.clip(g - i, 0.0, 1.0)
+        idx = (np.einsum("nk,nk->n", i, self._strides) + self._offset)[:, None] + self._corners
+        tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
+        ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
+        w = np.empty((len(t), 8))
+        k = 0
+        for a in (ux, tx):
+            for b in (uy, ty):
+                ab = a * b
+                w[:, k], w[:, k + 1] = ab * uz, ab * tz
+                k += 2
+        dc = self._depth[idx]
+        u = np.einsum("nk,nk->n", w, dc)
+        cand = np.flatnonzero(inside & (u > 0.0))
+        per_pair = np.zeros((len(self.actives), 3))
+        if cand.size == 0:
+            return np.zeros(3), np.zeros(3), 0.0, per_pair
+        out = np.einsum("nk,nkd->nd", w[cand], self._flat[idx[cand]][:, :, 1:])
+        m = out[:, 0:3]
+        m = m / np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
+        fade = out[:, 3]
+        on = (fade > 0.0) & (np.einsum("ij,ij->i", nrm[cand], m) < 0.0)
+        cand, m, fade = cand[on], m[on], fade[on]
+        uc = u[cand]
+        thick = None if self._thick is None else self._thick[cand]
+        f = law(uc, self._areas[cand], thick) * fade
+        pair = np.searchsorted(sl, cand, side="right") - 1
+        # into the common frame, pair by pair
+        rw = np.asarray(to_world)[pair]
+        c_at = c[cand] + 0.5 * uc[:, None] * m
+        vec_w = np.einsum("nij,nj->ni", rw, m * f[:, None])
+        at_w = np.einsum("nij,nj->ni", rw, c_at) + np.asarray(world_offsets)[pair]
+        np.add.at(per_pair, pair, vec_w)
+        force = vec_w.sum(axis=0)
+        moment = _cross(at_w - about, vec_w).sum(axis=0)
+        return force, moment, float(self._areas[cand].sum()), per_pair
