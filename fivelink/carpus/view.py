@@ -9,7 +9,7 @@ import numpy as np
 
 from ..colours import force_colour
 from ..view.scene import BONE_COLOUR, Mesh, Scene, Tube
-from ..view.tissue import pressure_meshes, tissue_scene
+from ..view.tissue import frames, pose_matrix, pressure_meshes, tissue_scene
 from .geometry import BONES, MOVING
 
 MM = 1e-3
@@ -88,22 +88,15 @@ def write_carpus_html(model, sim, fibres, path) -> None:
 
     import meshcat.commands as mc
     from meshcat.animation import Animation
-    from meshcat.path import Path
 
     from ..view import meshcat_ as viz
 
     scene = carpus_scene(model, sim, fibres)
     anim = Animation(default_framerate=30.0)
 
-    class _Root:
-        path = Path(("meshcat",))
-
-    for frame, (r, c) in enumerate(zip(sim.rotations, sim.positions, strict=True)):
-        node = anim.at_frame(_Root, frame)
-        for part in ROOT.split("/"):
-            node = node[part]
-        t = np.eye(4)
-        t[:3, :3], t[:3, 3] = r, c
-        node["scaphoid"].set_transform(t)
+    for node, r, c in zip(
+        frames(anim, ROOT, len(sim.t)), sim.rotations, sim.positions, strict=True
+    ):
+        node["scaphoid"].set_transform(pose_matrix(r, c))
     cmds = [mc.SetAnimation(anim, play=True, repetitions=1)]
     FsPath(path).write_text(viz.static_html(scene, extra_commands=cmds), encoding="utf-8")

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..colours import force_colour
 from ..view.scene import BONE_COLOUR, Mesh, Scene
-from ..view.tissue import pressure_meshes, tissue_scene
+from ..view.tissue import frames, pose_matrix, pressure_meshes, tissue_scene
 
 MM = 1e-3
 ROOT = "fivelink/cmc"
@@ -62,13 +62,6 @@ def cmc_scene(model, start, sim, fmax: float) -> Scene:
     return tissue_scene(items, title, legend, start.position, fmax)
 
 
-def _pose(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, :3] = rot
-    t[:3, 3] = pos
-    return t
-
-
 def animation_commands(model, sim, tension: np.ndarray, fmax: float, fps: float = 30.0) -> list:
     """meshcat commands: the element cylinders (coloured by ``tension`` on a bar up to
     ``fmax`` [N]) and an animation of the MC1 node and of every element (position,
@@ -90,18 +83,13 @@ def animation_commands(model, sim, tension: np.ndarray, fmax: float, fps: float 
         cmds.append(mc.SetObject(geom, mat, path(f"{ROOT}/elements/{e.name}")))
     anim = Animation(default_framerate=fps)
 
-    class _Root:
-        path = Path(("meshcat",))
-
-    for frame, (rot, pos) in enumerate(zip(sim.rotations, sim.positions, strict=True)):
-        root = anim.at_frame(_Root, frame)
-        for part in ROOT.split("/"):
-            root = root[part]
-        root["mc1"].set_transform(_pose(rot, pos))
+    nodes = frames(anim, ROOT, len(sim.t))
+    for root, rot, pos in zip(nodes, sim.rotations, sim.positions, strict=True):
+        root["mc1"].set_transform(pose_matrix(rot, pos))
         a, u, length = model.lines(rot, pos)
         for k, e in enumerate(model.elements):
             node = root["elements"][e.name]
-            node.set_transform(_pose(rotation_y_to(u[k]), a[k] + 0.5 * length[k] * u[k]))
+            node.set_transform(pose_matrix(rotation_y_to(u[k]), a[k] + 0.5 * length[k] * u[k]))
             node.set_property("scale", "vector3", [1.0, float(length[k]), 1.0])
     cmds.append(mc.SetAnimation(anim, play=True, repetitions=1))
     return cmds

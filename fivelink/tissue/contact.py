@@ -68,6 +68,21 @@ def linear_law(stiffness_pa: float, thickness: float | None = None) -> Foundatio
     return law
 
 
+def _trilinear_weights(t: np.ndarray) -> np.ndarray:
+    """The eight corner weights (n, 8) of points at fractions ``t`` (n, 3) of their cells, in
+    the corner order (dx, dy, dz) = (0,0,0), (0,0,1), (0,1,0), ... (1,1,1)."""
+    tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
+    ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
+    w = np.empty((len(t), 8))
+    k = 0
+    for a in (ux, tx):
+        for b in (uy, ty):
+            ab = a * b
+            w[:, k], w[:, k + 1] = ab * uz, ab * tz
+            k += 2
+    return w
+
+
 @dataclass(frozen=True)
 class GridField:
     """Depth, normal (3) and fade sampled on a regular grid (origin, spacing, counts);
@@ -110,15 +125,7 @@ class GridField:
         ny, nz = int(self.counts[1]), int(self.counts[2])
         base = (i[:, 0] * ny + i[:, 1]) * nz + i[:, 2]
         idx = base[:, None] + self._corners[None, :]
-        tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
-        ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
-        w = np.empty((len(t), 8))
-        k = 0
-        for a in (ux, tx):
-            for b in (uy, ty):
-                ab = a * b
-                w[:, k], w[:, k + 1] = ab * uz, ab * tz
-                k += 2
+        w = _trilinear_weights(t)
         dc = self._depth[idx]
         depth = np.einsum("nk,nk->n", w, dc)
         nrm = np.zeros((len(t), 3))
@@ -341,15 +348,7 @@ class ContactSet:
         i = np.clip(i, 0, hi - 1)
         t = np.clip(g - i, 0.0, 1.0)
         idx = (np.einsum("nk,nk->n", i, self._strides) + self._offset)[:, None] + self._corners
-        tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
-        ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
-        w = np.empty((len(t), 8))
-        k = 0
-        for a in (ux, tx):
-            for b in (uy, ty):
-                ab = a * b
-                w[:, k], w[:, k + 1] = ab * uz, ab * tz
-                k += 2
+        w = _trilinear_weights(t)
         dc = self._depth[idx]
         u = np.einsum("nk,nk->n", w, dc)
         cand = np.flatnonzero(inside & (u > 0.0))

@@ -28,3 +28,25 @@ def tissue_scene(items: dict, title: str, legend: tuple, centre: np.ndarray, fma
     return Scene(
         items, 1.0, 1.0, 1.0, title, legend, centre, (), ColourBar("tension [N]", fmax), "meshes"
     )
+
+
+def pose_matrix(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """A 4x4 homogeneous transform."""
+    t = np.eye(4)
+    t[:3, :3], t[:3, 3] = rotation, position
+    return t
+
+
+def frames(anim, root: str, count: int):
+    """For each of ``count`` animation frames, the animation's node at the scene path
+    ``root`` (e.g. ``fivelink/cmc``)."""
+    from meshcat.path import Path
+
+    class _Root:
+        path = Path(("meshcat",))
+
+    for frame in range(count):
+        node = anim.at_frame(_Root, frame)
+        for part in root.split("/"):
+            node = node[part]
+        yield node
