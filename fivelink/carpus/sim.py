@@ -27,7 +27,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,8 +50,6 @@ GRAVITY = {
     "proximal": (0.0, -1.0, 0.0),
 }
 METHODS = ("bdf", "euler")
-#: iterations of a warm-started path re-solution (the bones moved by micrometres)
-RESOLVE_ITER = 30
 
 
 def _rotvec(w: np.ndarray) -> np.ndarray:
@@ -463,6 +460,3 @@ def parameter_check(model: CarpusModel | None = None) -> list[dict]:
             }
         )
     return rows
-
-
-ExperimentFn = Callable[..., Simulation]

@@ -83,6 +83,33 @@ def _trilinear_weights(t: np.ndarray) -> np.ndarray:
     return w
 
 
+#: a cell's eight corners as (dx, dy, dz), in the order of :func:`_trilinear_weights`
+_CORNER_BITS = np.array([(dx, dy, dz) for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)])
+
+
+def _lookup(g, hi, strides, offset, flat, depth):
+    """Trilinear look-up of stacked grids: points ``g`` (n, 3) in grid units of their grid,
+    whose cells per axis are ``hi`` and flat strides ``strides`` ((3,) for one grid or (n, 3)
+    per point), ``offset`` into the flat ``flat`` (rows: depth, normal, fade) and ``depth``
+    arrays. Returns the depth of every point [m] and, for the candidates (inside the grid with a
+    cell corner below the surface; the others' depth is <= 0), their indices, unit normals and
+    fades."""
+    i = np.floor(g).astype(np.int64)
+    inside = np.all((i >= 0) & (i < hi), axis=1)
+    i = np.clip(i, 0, hi - 1)
+    t = np.clip(g - i, 0.0, 1.0)
+    corners = strides @ _CORNER_BITS.T  # (8,) or (n, 8)
+    idx = ((i * strides).sum(axis=1) + offset)[:, None] + corners
+    w = _trilinear_weights(t)
+    dc = depth[idx]
+    u = np.einsum("nk,nk->n", w, dc)
+    cand = np.flatnonzero(inside & (dc.max(axis=1) > 0.0))
+    out = np.einsum("nk,nkd->nd", w[cand], flat[idx[cand]][:, :, 1:])
+    m = out[:, 0:3]
+    m = m / np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
+    return u, cand, m, out[:, 3]
+
+
 @dataclass(frozen=True)
 class GridField:
     """Depth, normal (3) and fade sampled on a regular grid (origin, spacing, counts);
@@ -92,16 +119,13 @@ class GridField:
     spacing: float
     counts: np.ndarray
     values: np.ndarray  # (nx, ny, nz, 5)
-    _corners: np.ndarray = field(init=False, repr=False)
+    _strides: np.ndarray = field(init=False, repr=False)
     _flat: np.ndarray = field(init=False, repr=False)
     _depth: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         ny, nz = int(self.counts[1]), int(self.counts[2])
-        corners = np.array(
-            [(dx * ny + dy) * nz + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
-        )
-        object.__setattr__(self, "_corners", corners)
+        object.__setattr__(self, "_strides", np.array([ny * nz, nz, 1], dtype=np.int64))
         object.__setattr__(self, "_flat", self.values.reshape(-1, 5))
         object.__setattr__(self, "_depth", np.ascontiguousarray(self.values[..., 0]).ravel())
 
@@ -118,24 +142,10 @@ class GridField:
         points some of whose cell corners lie below the surface are interpolated in full (the
         others' depth is <= 0 and they get normal 0 and fade 0: no contact either way)."""
         g = (points - self.origin) / self.spacing
-        i = np.floor(g).astype(np.int64)
-        inside = np.all((i >= 0) & (i < self.counts - 1), axis=1)
-        i = np.clip(i, 0, self.counts - 2)
-        t = np.clip(g - i, 0.0, 1.0)
-        ny, nz = int(self.counts[1]), int(self.counts[2])
-        base = (i[:, 0] * ny + i[:, 1]) * nz + i[:, 2]
-        idx = base[:, None] + self._corners[None, :]
-        w = _trilinear_weights(t)
-        dc = self._depth[idx]
-        depth = np.einsum("nk,nk->n", w, dc)
-        nrm = np.zeros((len(t), 3))
-        fade = np.zeros(len(t))
-        cand = np.flatnonzero(inside & (dc.max(axis=1) > 0.0))
-        if cand.size:
-            out = np.einsum("nk,nkd->nd", w[cand], self._flat[idx[cand]][:, :, 1:])
-            m = out[:, 0:3]
-            nrm[cand] = m / np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
-            fade[cand] = out[:, 3]
+        depth, cand, m, f = _lookup(g, self.counts - 1, self._strides, 0, self._flat, self._depth)
+        nrm = np.zeros((len(g), 3))
+        fade = np.zeros(len(g))
+        nrm[cand], fade[cand] = m, f
         return depth, nrm, fade
 
 
@@ -286,10 +296,7 @@ class ContactSet:
     _hi: np.ndarray = field(init=False, repr=False)
     _strides: np.ndarray = field(init=False, repr=False)
     _offset: np.ndarray = field(init=False, repr=False)
-    _corners: np.ndarray = field(init=False, repr=False)
     _slices: np.ndarray = field(init=False, repr=False)
-    _centroids: list = field(init=False, repr=False)
-    _normals: list = field(init=False, repr=False)
     _areas: np.ndarray = field(init=False, repr=False)
     _thick: np.ndarray | None = field(init=False, repr=False)
 
@@ -305,20 +312,14 @@ class ContactSet:
             "_origin": rep([g.origin for g in grids]),
             "_spacing": rep([g.spacing for g in grids]),
             "_hi": rep([g.counts - 1 for g in grids]),
-            "_strides": rep([[g.counts[1] * g.counts[2], g.counts[2], 1] for g in grids]),
+            "_strides": rep([g._strides for g in grids]),
             "_offset": rep(offsets),
             "_slices": np.concatenate([[0], np.cumsum(n)]).astype(np.int64),
-            "_centroids": [a.centroids for a in self.actives],
-            "_normals": [a.normals for a in self.actives],
             "_areas": np.concatenate([a.areas for a in self.actives]),
             "_thick": None
             if any(a.thickness is None for a in self.actives)
             else np.concatenate([a.thickness for a in self.actives]),
         }
-        corners = np.concatenate(
-            [np.repeat(g._corners[None, :], k, axis=0) for g, k in zip(grids, n, strict=True)]
-        )
-        stacked["_corners"] = corners
         for k, v in stacked.items():
             object.__setattr__(self, k, v)
 
@@ -338,28 +339,22 @@ class ContactSet:
         (translation) place in the common frame."""
         sl = self._slices
         c = np.concatenate(
-            [a @ r.T + t for a, r, t in zip(self._centroids, rotations, translations, strict=True)]
+            [
+                a.centroids @ r.T + t
+                for a, r, t in zip(self.actives, rotations, translations, strict=True)
+            ]
         )
-        nrm = np.concatenate([a @ r.T for a, r in zip(self._normals, rotations, strict=True)])
+        nrm = np.concatenate(
+            [a.normals @ r.T for a, r in zip(self.actives, rotations, strict=True)]
+        )
         g = (c - self._origin) / self._spacing[:, None]
-        i = np.floor(g).astype(np.int64)
-        hi = self._hi
-        inside = np.all((i >= 0) & (i < hi), axis=1)
-        i = np.clip(i, 0, hi - 1)
-        t = np.clip(g - i, 0.0, 1.0)
-        idx = (np.einsum("nk,nk->n", i, self._strides) + self._offset)[:, None] + self._corners
-        w = _trilinear_weights(t)
-        dc = self._depth[idx]
-        u = np.einsum("nk,nk->n", w, dc)
-        cand = np.flatnonzero(inside & (u > 0.0))
+        u, cand, m, fade = _lookup(
+            g, self._hi, self._strides, self._offset, self._flat, self._depth
+        )
         per_pair = np.zeros((len(self.actives), 3))
-        if cand.size == 0:
+        on = (u[cand] > 0.0) & (fade > 0.0) & (np.einsum("ij,ij->i", nrm[cand], m) < 0.0)
+        if not on.any():
             return np.zeros(3), np.zeros(3), 0.0, per_pair
-        out = np.einsum("nk,nkd->nd", w[cand], self._flat[idx[cand]][:, :, 1:])
-        m = out[:, 0:3]
-        m = m / np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
-        fade = out[:, 3]
-        on = (fade > 0.0) & (np.einsum("ij,ij->i", nrm[cand], m) < 0.0)
         cand, m, fade = cand[on], m[on], fade[on]
         uc = u[cand]
         thick = None if self._thick is None else self._thick[cand]
