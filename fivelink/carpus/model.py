@@ -33,6 +33,8 @@ from .geometry import BONES, MOVING, CarpusGeometry, load_geometry
 
 TISSUE_FILE = Path(__file__).resolve().parent.parent / "data" / "carpus" / "tissue.toml"
 MM = 1e-3
+#: The free bone's index in :data:`BONES`.
+I_S = BONES.index(MOVING)
 #: A fibre's path considers the bones within this distance of its straight line [m].
 OBSTACLE_RANGE = 8e-3
 
@@ -392,3 +394,15 @@ def build_carpus_model(geometry_dir: str | None = None) -> CarpusModel:
         tissue=raw,
         sources=sources,
     )
+
+
+def placements(model: CarpusModel, posture: str, rotation=None, position=None):
+    """(6, 3, 3) rotations and (6, 3) translations of the bones' mesh frames; the scaphoid
+    at (rotation, centre of mass ``position``) if given."""
+    poses = model.geometry.postures[posture]
+    rot = np.array([poses[b].rotation for b in BONES])
+    tr = np.array([poses[b].translation for b in BONES])
+    if rotation is not None:
+        rot[I_S] = rotation
+        tr[I_S] = position - rotation @ model.com
+    return rot, tr

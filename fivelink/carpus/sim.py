@@ -16,7 +16,7 @@
     period ~2.4 ms); the scaled contact is stable.
 
   The fibres' wrapped paths are re-solved every ``update_s`` of simulated time (warm-started);
-  between updates their wrap contacts move with their bones (:class:`fivelink.tissue.wrap.ViaPath`).
+  between updates their wrap contacts move with their bones (:mod:`.fibres`).
 * Motion is reported as the paper does: the total helical-axis motion from start to end, the
   translation along the axis [mm] and the rotation about it [deg], the axis oriented with a
   non-negative component along the carpus's radial direction (+ rotation: the scaphoid
@@ -34,12 +34,11 @@ import numpy as np
 from ..exceptions import FivelinkError, InvalidValue
 from ..tissue.body import matrix_to_quat, quat_rate
 from ..tissue.body import quat_to_matrix as _quat_matrix
-from ..tissue.wrap import Placed, ViaPath, shortest_path, via_path
-from .geometry import BONES, MOVING
-from .model import CarpusModel, build_carpus_model
+from .fibres import Fibres, status
+from .geometry import BONES
+from .model import I_S, CarpusModel, build_carpus_model, placements
 
 MM = 1e-3
-I_S = BONES.index(MOVING)
 #: gravity directions by name: anatomical components [radial, distal, palmar] of the carpus
 GRAVITY = {
     "palmar": (0.0, 0.0, 1.0),
@@ -77,92 +76,6 @@ def gravity_vector(model: CarpusModel, posture: str, direction: str | None) -> n
         * g
         * (_carpal_frame(model, posture) @ model.geometry.anatomical(GRAVITY[direction]))
     )
-
-
-@dataclass
-class Fibres:
-    """The ligament fibres that touch the scaphoid, as points on bones (updated in place by
-    :meth:`resolve`), with the static ones' lengths."""
-
-    model: CarpusModel
-    posture: str
-    dynamic: list[int]
-    paths: list  # WrapPath per dynamic fibre (the last solution)
-    via: ViaPath
-    rest: np.ndarray  # per dynamic fibre [m]
-    _last: tuple | None = None
-
-    @classmethod
-    def start(cls, model: CarpusModel, posture: str) -> Fibres:
-        dyn = [
-            k
-            for k, f in enumerate(model.fibres)
-            if f.on_scaphoid
-            or (
-                MOVING in f.obstacles
-                and (f.paths[posture].contact == f.obstacles.index(MOVING)).any()
-            )
-        ]
-        paths = [model.fibres[k].paths[posture] for k in dyn]
-        obj = cls(model, posture, dyn, paths, None, np.array([model.fibres[k].rest for k in dyn]))  # type: ignore[arg-type]
-        rot, tr = placements(model, posture)
-        obj.via = obj._via(rot, tr)
-        return obj
-
-    def _via(self, rot, tr) -> ViaPath:
-        fib = [self.model.fibres[k] for k in self.dynamic]
-        return via_path(
-            [
-                (p, BONES.index(f.bone_a), BONES.index(f.bone_b))
-                for p, f in zip(self.paths, fib, strict=True)
-            ],
-            [[BONES.index(o) for o in f.obstacles] for f in fib],
-            rot,
-            tr,
-        )
-
-    def resolve(self, rot: np.ndarray, tr: np.ndarray) -> None:
-        """Re-solve the dynamic fibres' paths at the bones' placements (warm start); skipped
-        while the scaphoid has moved less than 1 um at its points since the last solution."""
-        if self._last is not None:
-            moved = (
-                np.abs(rot[I_S] - self._last[0]).max() * 0.02
-                + np.abs(tr[I_S] - self._last[1]).max()
-            )
-            if moved < 1e-6:
-                return
-        self._last = (rot[I_S].copy(), tr[I_S].copy())
-        new = []
-        for path, k in zip(self.paths, self.dynamic, strict=True):
-            f = self.model.fibres[k]
-            ia, ib = BONES.index(f.bone_a), BONES.index(f.bone_b)
-            a = rot[ia] @ f.point_a + tr[ia]
-            b = rot[ib] @ f.point_b + tr[ib]
-            placed = [
-                Placed(self.model.sdf[o], rot[BONES.index(o)], tr[BONES.index(o)])
-                for o in f.obstacles
-            ]
-            new.append(
-                shortest_path(a, b, placed, clearance=self.model.clearance, start=path.nodes)
-            )
-        self.paths = new
-        self.via = self._via(rot, tr)
-
-    def strains(self, rot, tr) -> np.ndarray:
-        world = self.via.world(rot, tr)
-        return self.via.lengths(world, len(self.dynamic)) / self.rest - 1.0
-
-
-def placements(model: CarpusModel, posture: str, rotation=None, position=None):
-    """(6, 3, 3) rotations and (6, 3) translations of the bones' mesh frames; the scaphoid
-    at (rotation, centre of mass ``position``) if given."""
-    poses = model.geometry.postures[posture]
-    rot = np.array([poses[b].rotation for b in BONES])
-    tr = np.array([poses[b].translation for b in BONES])
-    if rotation is not None:
-        rot[I_S] = rotation
-        tr[I_S] = position - rotation @ model.com
-    return rot, tr
 
 
 @dataclass(frozen=True)
@@ -271,21 +184,6 @@ def helical(model: CarpusModel, posture: str, r0, c0, r1, c1) -> tuple[float, fl
     if axis @ radial < 0:
         axis, angle = -axis, -angle
     return float(d @ axis / MM), float(np.degrees(angle))
-
-
-def status(model: CarpusModel, posture: str, fibres: Fibres | None, rot, tr) -> dict[str, str]:
-    """Per bundle: "limit" (a fibre at or beyond the limit strain), "active" (a fibre
-    stretched), else "slack"; fibres that do not touch the scaphoid at their posture length."""
-    strain: dict[str, list[float]] = {}
-    dyn = {} if fibres is None else dict(zip(fibres.dynamic, fibres.strains(rot, tr), strict=True))
-    for k, f in enumerate(model.fibres):
-        e = dyn.get(k, f.lengths[posture] / f.rest - 1.0)
-        strain.setdefault(f.bundle, []).append(e)
-    out = {}
-    for b, es in strain.items():
-        m = max(es)
-        out[b] = "limit" if m >= model.limit_strain - 1e-9 else ("active" if m > 0 else "slack")
-    return out
 
 
 def simulate(
