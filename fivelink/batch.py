@@ -10,10 +10,11 @@ sample has a status with its reason.
 from __future__ import annotations
 
 import threading
+import time
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -91,6 +92,23 @@ class SingleResult(NamedTuple):
     @property
     def ok(self) -> bool:
         return self.status == SOLVED
+
+
+class KernelAnswer(NamedTuple):
+    """One posture from :meth:`PostureSolver.answer`: the kernel's whole answer, as views
+    into one private copy of the call's record (see ``Engine.single_call``)."""
+
+    status: int
+    iterations: int
+    seconds: float  # wall time of the C call [s]
+    views: dict[str, np.ndarray]  # outputs (n_out,), forces, mu, nu (m,), lam (n_dof,),
+    # rforce (3, 3) [N], rmoment (3, 3) [N·mm], hinge (n_dof,) [N·m], residual (1,) [N·mm]
+
+
+#: The record's parts an answer names (``Engine.record_views``).
+_ANSWER = frozenset(
+    ("outputs", "forces", "lam", "residual", "rforce", "rmoment", "mu", "nu", "hinge")
+)
 
 
 class PostureSolver:
@@ -181,6 +199,31 @@ class PostureSolver:
             float(r.residual_Nmm[0]),
         )
 
+    def answer(self, q: np.ndarray, load_n: float) -> KernelAnswer | None:
+        """The compiled kernel's whole answer at one posture q (5,) [rad] and load_n [N],
+        both already checked by the caller; None without a compiled kernel or with
+        per-sample inputs. Safe to call from several threads at once."""
+        if self.p.ndim == 2 or self.h.ndim == 2 or not self.paths.engine.compiled:
+            return None
+        rich = getattr(self._local, "rich", None)
+        eng = self.paths.engine
+        if rich is None:
+            rich = self._local.rich = eng.single_call(
+                self.paths.thumb.skeleton, self.check_range, self.p, self.h, self.ub,
+                record=True,
+            )  # fmt: skip
+        call, buf = rich
+        buf["q"][:] = q
+        buf["load"][0] = load_n
+        start = time.perf_counter()
+        call()
+        seconds = time.perf_counter() - start
+        record = buf["record"].copy()
+        record.flags.writeable = False  # shared by the outcome's objects: read-only
+        return KernelAnswer(
+            int(buf["status"][0]), int(buf["iters"][0]), seconds, eng.record_views(record, _ANSWER)
+        )
+
     def __call__(self, q: np.ndarray, load_n: float = 10.0) -> SingleResult:
         """One posture q (5,) [rad] at load_n [N] (checked as :func:`solve_batch` checks
         them). Safe to call from several threads at once."""
@@ -249,16 +292,12 @@ def posture_solver(
         )
     threads = None if threads is None else check_threads(threads)
     forces = ForceModel.of(paths, fs, pcsa)
-    p = (
-        paths.geometry(load)
-        if geometry is None
-        else paths.engine.geometry(geometry).vector
-    )
+    p = paths.geometry(load) if geometry is None else paths.engine.geometry(geometry).vector
     return PostureSolver(paths, p, forces, not allow_out_of_range, threads)
 
 
 def solve_batch(
-    paths: PathModel, q: np.ndarray, *, load_n: float | np.ndarray = 10.0, **settings
+    paths: PathModel, q: np.ndarray, *, load_n: float | np.ndarray = 10.0, **settings: Any
 ) -> BatchResult:
     """Solve N postures in one call.
 

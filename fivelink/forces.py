@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -112,6 +113,10 @@ class ForceSettings:
     def key(self) -> tuple:
         """A hashable key of these settings (the criterion by its name, which names its
         parameters: ``power:2.5``)."""
+        return self._key
+
+    @cached_property
+    def _key(self) -> tuple:
         return (
             self.pcsa_set,
             self.crit.name,

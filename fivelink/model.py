@@ -9,6 +9,7 @@ frame at the reference posture, so a point fixed in body k with reference-postur
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -214,7 +215,15 @@ def q_from_angles(
 
 def check_q(skeleton: Skeleton, q: np.ndarray, *, allow_out_of_range: bool = False) -> None:
     """Raise if ``q`` (shape (5,) or (N, 5), [rad]) is not finite or is out of range."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
+    q = np.asarray(q, dtype=float)
+    if q.shape == (len(JOINT_NAMES),):  # one posture, in Python floats (the common call)
+        lows, highs = skeleton.limits
+        if all(
+            math.isfinite(v) and (allow_out_of_range or a - 1e-12 <= v <= b + 1e-12)
+            for v, a, b in zip(q.tolist(), lows, highs, strict=True)
+        ):
+            return
+    q = np.atleast_2d(q)
     if q.shape[-1] != len(JOINT_NAMES):
         raise InvalidValue(f"expected {len(JOINT_NAMES)} joint angles, got {q.shape[-1]}")
     bad = ~np.isfinite(q)

@@ -115,6 +115,24 @@ class PathModel:
         return {}
 
     @cached_property
+    def _provenance(self) -> dict:
+        """Where this model came from (:func:`fivelink.problem.paths_provenance`, made once)."""
+        from .problem import _paths_provenance
+
+        return _paths_provenance(self)
+
+    @cached_property
+    def _problem_columns(self) -> dict:
+        """Force settings key -> the problem's columns (:func:`fivelink.problem.problem_at`)."""
+        return {}
+
+    @cached_property
+    def _kernel_solvers(self) -> dict:
+        """(force settings key, load id) -> (load, the batch kernel's solver), made once each
+        (:func:`fivelink.study.solve_posture`)."""
+        return {}
+
+    @cached_property
     def _geometry_cache(self) -> dict[int, tuple[Load | None, np.ndarray]]:
         return {}
 

@@ -15,7 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import SupportsFloat
+from typing import NamedTuple, SupportsFloat
 
 import numpy as np
 
@@ -197,34 +197,80 @@ def build_problem(
         without=without,
         pcsa_scale=pcsa_scale,
     )
-    if posture.load is None:
-        raise InvalidValue(f"posture '{posture.name}' has no [load] table")
-    load_n = check_load(load_n)
-    forces = ForceModel.of(pm, fs)
-    overridden = q is not None and not np.array_equal(np.asarray(q, dtype=float), posture.q)
-    q = posture.q if q is None else np.asarray(q, dtype=float)
-    check_q(pm.thumb.skeleton, q, allow_out_of_range=allow_out_of_range)
+    q, load_n, overridden = checked_inputs(
+        pm, posture, q, load_n, fs, allow_out_of_range=allow_out_of_range
+    )
     out = pm.engine.evaluate(q, pm._packed(posture.load))
     check_margins(pm, out.margins, q)
-    applied = AppliedLoad(
-        body=out.layout.load_body,
-        point=out.load_point.copy(),
-        force=load_n * out.load_direction,
-    )
-    keep = forces.keep
+    return problem_at(
+        pm, posture, out, q=q, load_n=load_n, settings=fs, angles_overridden=overridden,
+        provenance=provenance,
+    )  # fmt: skip
+
+
+def checked_inputs(
+    pm: PathModel,
+    posture: Posture,
+    q: np.ndarray | None,
+    load_n: SupportsFloat,
+    settings: ForceSettings,
+    *,
+    allow_out_of_range: bool = False,
+) -> tuple[np.ndarray, float, bool]:
+    """(angles [rad], load [N], whether ``q`` overrides the posture's angles) of a problem at
+    ``posture``, each checked, in this order: a posture without a load, a load out of range,
+    a muscle of ``settings`` the model does not have, angles not finite or out of range."""
+    if posture.load is None:
+        raise InvalidValue(f"posture '{posture.name}' has no [load] table")
+    load = check_load(load_n)
+    ForceModel.of(pm, settings)  # names the model's muscles when settings name another
+    overridden = q is not None and not np.array_equal(np.asarray(q, dtype=float), posture.q)
+    angles = posture.q if q is None else np.asarray(q, dtype=float)
+    check_q(pm.thumb.skeleton, angles, allow_out_of_range=allow_out_of_range)
+    return angles, load, overridden
+
+
+def problem_at(
+    pm: PathModel,
+    posture: Posture,
+    out: PostureMap,
+    *,
+    q: np.ndarray,
+    load_n: float,
+    settings: ForceSettings,
+    angles_overridden: bool = False,
+    provenance: Mapping[str, object] | None = None,
+) -> StressProblem:
+    """The problem at ``posture`` from the kernel's outputs ``out`` at angles ``q`` [rad]
+    (evaluated with the posture's load, its geometry checked) under load_n [N] (checked):
+    what :func:`build_problem` returns after its checks and evaluation."""
+    fs = settings
+    cols = problem_columns(pm, fs)
+    keep = cols.keep
+    # a read-only posture map is the problem's own (the kernel's record of this call): its
+    # views are the problem's arrays; a writeable one is copied from
+    private = not out.vector.flags.writeable
+    arms = out.moment_arms.T  # (n_dof, m) [m]
+    if keep is not None:
+        arms = arms[:, keep]
+    lengths = out.lengths if keep is None else out.lengths[keep]
     return StressProblem(
-        muscles=tuple(n for n, k in zip(pm.names, keep, strict=True) if k),
-        R=out.moment_arms[keep].T.copy(),
-        tau=out.tau(load_n),
-        pcsa=forces.pcsa[keep],
-        upper=forces.ub[keep],
+        muscles=cols.muscles,
+        R=arms if private or keep is not None else arms.copy(),
+        tau=load_n * out.tau_per_n,
+        pcsa=cols.pcsa,
+        upper=cols.upper,
         q=q,
         posture=posture.name,
         load_n=load_n,
-        applied=applied,
+        applied=AppliedLoad(
+            body=out.layout.load_body,
+            point=out.load_point if private else out.load_point.copy(),
+            force=load_n * out.load_direction,
+        ),
         pcsa_set=fs.pcsa_set,
-        removed=tuple(n for n, k in zip(pm.names, keep, strict=True) if not k),
-        lengths=out.lengths[keep],
+        removed=cols.removed,
+        lengths=lengths if private or keep is not None else lengths.copy(),
         dof_names=pm.thumb.dof_names,
         criterion=fs.crit,
         posture_map=out,
@@ -232,7 +278,7 @@ def build_problem(
             **paths_provenance(pm),
             "posture": posture.name,
             "posture_file": posture.path,
-            "angles_overridden": bool(overridden),
+            "angles_overridden": bool(angles_overridden),
             "load_N": load_n,
             "pcsa_set": fs.pcsa_set,
             "criterion": fs.crit.name,
@@ -242,10 +288,48 @@ def build_problem(
     )
 
 
+class ProblemColumns(NamedTuple):
+    """The problem's columns under one force setting: the muscles that may carry force, the
+    removed ones, the mask of the first among the model's (None: all of them), their PCSA
+    [m^2] and upper bounds [N] (read-only: shared by every problem of these settings)."""
+
+    muscles: tuple[str, ...]
+    removed: tuple[str, ...]
+    keep: np.ndarray | None
+    pcsa: np.ndarray
+    upper: np.ndarray
+
+
+def problem_columns(pm: PathModel, settings: ForceSettings) -> ProblemColumns:
+    """:class:`ProblemColumns` of ``pm`` under ``settings``, made once per model and settings."""
+    cache = pm._problem_columns
+    key = settings.key()
+    hit = cache.get(key)
+    if hit is None:
+        forces = ForceModel.of(pm, settings)
+        keep = forces.keep
+        hit = cache[key] = ProblemColumns(
+            tuple(n for n, k in zip(pm.names, keep.tolist(), strict=True) if k),
+            tuple(n for n, k in zip(pm.names, keep.tolist(), strict=True) if not k),
+            None if keep.all() else keep,
+            forces.pcsa[keep],
+            forces.ub[keep],
+        )
+        for a in (hit.pcsa, hit.upper):
+            a.flags.writeable = False
+    return hit
+
+
 def paths_provenance(pm: PathModel) -> dict[str, object]:
-    """Where a compiled model came from: skeleton name, file and MP order, tendon files."""
+    """Where a compiled model came from: skeleton name, file and MP order, tendon files (a
+    new dict with new lists: the caller may extend them)."""
+    base = pm._provenance
+    return {**base, "tendons": list(base["tendons"]), "tendon_files": list(base["tendon_files"])}
+
+
+def _paths_provenance(pm: PathModel) -> dict[str, object]:
     skel = pm.thumb.skeleton
-    return {  # (lists: the caller may extend them)
+    return {
         "fivelink_version": __version__,
         "model": skel.name,
         "model_file": skel.path,

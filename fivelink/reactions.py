@@ -18,10 +18,12 @@ axes (checked). Units: N and N·m inside; the report gives N and N·mm.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from .kernel.posture_map import PostureMap
 from .paths import PathModel
 from .problem import tendon_node_forces
 from .solution import Solution
@@ -89,21 +91,54 @@ def joint_reactions(pm: PathModel, solution: Solution) -> dict[str, JointReactio
     if out is None:
         raise ValueError("the problem has no kernel outputs (build it with build_problem)")
     forces = np.zeros(len(pm.names))
-    forces[[pm.names.index(name) for name in problem.muscles]] = solution.forces
+    forces[_columns(pm.names, problem.muscles)] = solution.forces
     fr, mr = out.reaction_maps.apply(forces, problem.load_n)
-    centres, frames = out.surface_centres, out.surface_frames
+    centres = out.surface_centres.copy()
     axis_pts, axis_dirs = out.axis_points, out.axis_directions
-    result = {}
-    for k, name in enumerate(SURFACE_NAMES):
-        force, moment, centre = fr[k].copy(), mr[k].copy(), centres[k].copy()
-        hinge = [
-            _moment_about(moment, centre, force, axis_pts[j], axis_dirs[j])
-            for j in (pm.thumb.dof_names.index(d) for d in pm.thumb.surface_dofs(name))
-        ]
-        result[name] = JointReaction(
-            name, force, moment, centre, frames[k].copy(), np.array(hinge)
-        )
-    return result
+    hinge = np.zeros(len(out.layout.dof_names))
+    for j, k in enumerate(out.layout.dof_surfaces):
+        hinge[j] = _moment_about(mr[k], centres[k], fr[k], axis_pts[j], axis_dirs[j])
+    return reactions_from(out, fr, mr, hinge, centres)
+
+
+def reactions_from(
+    out: PostureMap,
+    forces: np.ndarray,
+    moments: np.ndarray,
+    hinge: np.ndarray,
+    centres: np.ndarray | None = None,
+) -> dict[str, JointReaction]:
+    """The reactions at the posture of ``out`` from their forces (3, 3) [N] and moments
+    (3, 3) [N·m] about the surface centres (rows cmc, mp, ip; trapezium frame) and the
+    moments about the equilibrium DOFs' axes (n_dof,) [N·m] (rows of the surface of each:
+    ``layout.dof_surfaces``). The arrays become the reactions' own (not copied); the
+    centres and frames are copies unless ``out`` is read-only (then views)."""
+    private = not out.vector.flags.writeable
+    if centres is None:
+        centres = out.surface_centres if private else out.surface_centres.copy()
+    frames = out.surface_frames if private else out.surface_frames.copy()
+    rows = _surface_rows(out.layout.dof_surfaces)
+    return {
+        name: JointReaction(name, forces[k], moments[k], centres[k], frames[k], hinge[rows[k]])
+        for k, name in enumerate(SURFACE_NAMES)
+    }
+
+
+@functools.lru_cache(maxsize=16)
+def _surface_rows(dof_surfaces: tuple[int, ...]) -> tuple[slice | list[int], ...]:
+    """Per surface, its DOFs' rows (a slice where they are consecutive, as in every model)."""
+    out: list[slice | list[int]] = []
+    for k in range(len(SURFACE_NAMES)):
+        rows = [j for j, s in enumerate(dof_surfaces) if s == k]
+        consecutive = rows and rows == list(range(rows[0], rows[-1] + 1))
+        out.append(slice(rows[0], rows[-1] + 1) if consecutive else rows)
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=256)
+def _columns(names: tuple[str, ...], muscles: tuple[str, ...]) -> list[int]:
+    """The columns of ``muscles`` among ``names``."""
+    return [names.index(name) for name in muscles]
 
 
 def _moment_about(moment, centre, force, a, u) -> float:
@@ -113,6 +148,8 @@ def _moment_about(moment, centre, force, a, u) -> float:
     fx, fy, fz = force.tolist()
     rx, ry, rz = (centre - a).tolist()
     ux, uy, uz = u.tolist()
-    return (mx + ry * fz - rz * fy) * ux + (my + rz * fx - rx * fz) * uy + (
-        mz + rx * fy - ry * fx
-    ) * uz
+    return (
+        (mx + ry * fz - rz * fy) * ux
+        + (my + rz * fx - rx * fz) * uy
+        + (mz + rx * fy - ry * fx) * uz
+    )

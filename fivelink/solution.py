@@ -104,40 +104,44 @@ class Solution:
     def kkt_residuals(self) -> dict[str, float]:
         """Stationarity, dual feasibility, complementarity and bound violations (scaled)."""
         sc = self.problem.scaled()
-        grad = self.problem.criterion.gradient(self.forces, self.problem.pcsa / CM2)
+        x = self.forces
+        grad = self.problem.criterion.gradient(x, self.problem.pcsa / CM2)
         stationarity = grad - sc.R.T @ self.lam - self.mu + self.nu
-        finite = np.isfinite(sc.ub)
-        ub = np.where(finite, sc.ub, np.inf)
-        gap = np.where(finite, ub - self.forces, 0.0)
-        scale = max(float(np.max(np.abs(grad))), 1e-300)
+        gap = np.where(np.isfinite(sc.ub), sc.ub - x, 0.0)
+        scale = max(float(np.abs(grad).max(initial=0.0)), 1e-300)
         return {
-            "stationarity": float(np.max(np.abs(stationarity)) / scale),
-            "dual_feasibility": float(max(0.0, -min(self.mu.min(), self.nu.min())) / scale),
+            "stationarity": float(np.abs(stationarity).max(initial=0.0)) / scale,
+            "dual_feasibility": max(
+                0.0, -min(float(self.mu.min(initial=0.0)), float(self.nu.min(initial=0.0)))
+            )
+            / scale,
             "complementarity": float(
-                np.max(np.abs(self.mu * self.forces) + np.abs(self.nu * gap))
-                / (scale * max(1.0, float(np.max(self.forces))))
-            ),
-            "lower_bound": float(max(0.0, -self.forces.min())),
-            "upper_bound": float(max(0.0, float(np.max(self.forces - ub)))),
+                (np.abs(self.mu * x) + np.abs(self.nu * gap)).max(initial=0.0)
+            )
+            / (scale * max(1.0, float(x.max(initial=0.0)))),
+            "lower_bound": max(0.0, -float(x.min(initial=0.0))),
+            "upper_bound": max(0.0, float((x - sc.ub).max(initial=-np.inf))),
         }
 
     def check(self, kkt_tol: float = KKT_TOL) -> None:
         """Raise :class:`SolverFailed` unless equilibrium, bounds and KKT all hold (relative
-        KKT tolerance ``kkt_tol``; looser only for an iterative non-quadratic solve)."""
-        res = np.abs(self.residual())
+        KKT tolerance ``kkt_tol``; looser only for an iterative non-quadratic solve). A
+        measure that is not a number fails."""
         sc = self.problem.scaled()
+        for what, a in (("forces", self.forces), ("multipliers", (self.lam, self.mu, self.nu))):
+            if not np.isfinite(np.concatenate(a) if isinstance(a, tuple) else a).all():
+                raise SolverFailed(self.solver, f"non-finite {what}", self.problem)
+        worst = float(np.abs(sc.R @ self.forces - sc.d).max(initial=0.0))
         tol = residual_tolerance(sc.R, self.forces, sc.d)
-        if not np.all(np.isfinite(self.forces)):
-            raise SolverFailed(self.solver, "non-finite forces", self.problem)
-        if np.max(res) > tol:
+        if not worst <= tol:
             raise SolverFailed(
                 self.solver,
-                f"equilibrium residual {np.max(res):.3g} N·mm exceeds {tol:.3g} N·mm",
+                f"equilibrium residual {worst:.3g} N·mm exceeds {tol:.3g} N·mm",
                 self.problem,
             )
         for name, value in self.kkt_residuals().items():
             limit = 0.0 if name in ("lower_bound", "upper_bound") else kkt_tol
-            if value > limit:
+            if not value <= limit:
                 raise SolverFailed(
                     self.solver, f"KKT check '{name}' = {value:.3g} (limit {limit:g})", self.problem
                 )

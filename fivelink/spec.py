@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
@@ -166,6 +167,14 @@ class Skeleton:
     def upper(self) -> np.ndarray:
         """Upper joint limits [rad], in ``JOINT_NAMES`` order."""
         return np.array([j.range[1] for j in self.joints])
+
+    @cached_property
+    def limits(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(lower, upper) joint limits [rad] as Python floats, in ``JOINT_NAMES`` order."""
+        return (
+            tuple(float(j.range[0]) for j in self.joints),
+            tuple(float(j.range[1]) for j in self.joints),
+        )
 
 
 @dataclass(frozen=True)

@@ -20,15 +20,18 @@ from typing import Any
 import numpy as np
 
 from . import whatif
+from .batch import SOLVED, PostureSolver, posture_solver
 from .criteria import DEFAULT_CRITERION
 from .exceptions import FivelinkError, InfeasibleLoad, SolverFailed, UnknownName
 from .forces import ForceSettings
+from .kernel.posture_map import NM_PER_NMM, PostureMap
 from .model import build_thumb_model
 from .paths import PathModel, compile_paths
-from .problem import build_problem
-from .reactions import JointReaction, joint_reactions
+from .problem import build_problem, checked_inputs, problem_at, problem_columns
+from .reactions import JointReaction, joint_reactions, reactions_from
 from .solution import Solution
-from .solvers import SOLVERS, solve
+from .solvers import SOLVERS, kernel_solution, solve
+from .solvers.exact import solved_status
 from .spec import PCSA_SETS, Posture, Skeleton, Tendon, Transfer
 
 # --------------------------------------------------------------------------- scenarios
@@ -270,6 +273,10 @@ def solve_posture(
             "provenance": sc.provenance(),
         }
         return _solve_with_extras(paths, posture, sc, load_n, solver, kwargs)
+    if solver == "exact" and sc.settings.crit.quadratic:
+        done = _on_kernel(paths, posture, sc, load_n, q, allow_out_of_range)
+        if done is not None:
+            return done
     kwargs = {
         "q": q,
         "allow_out_of_range": allow_out_of_range,
@@ -281,6 +288,52 @@ def solve_posture(
         Outcome, sc.label, posture.name, problem.load_n, paths, provenance=dict(problem.provenance)
     )
     return _outcome(problem, solver, unsolved, problem.load_n)
+
+
+def _on_kernel(paths, posture, sc: Scenario, load_n, q, allow_out_of_range) -> Outcome | None:
+    """The exact solve in one call of the compiled kernel (evaluation, QP, bound multipliers,
+    reactions and their hinge moments; the kernel's checks: see
+    :func:`~fivelink.solvers.kernel_solution`), its record shared read-only by the outcome's
+    objects; None when there is no compiled kernel or the kernel did not solve the posture:
+    the general path then builds, solves and diagnoses it (a load no forces balance, invalid
+    geometry, a near-degenerate QP for the general backends)."""
+    fs = sc.settings
+    q, load_n, overridden = checked_inputs(
+        paths, posture, q, load_n, fs, allow_out_of_range=allow_out_of_range
+    )
+    ans = _kernel_solver(paths, fs, posture.load).answer(q, load_n)
+    if ans is None or ans.status != SOLVED:
+        return None
+    v = ans.views
+    out = PostureMap(paths.engine.layout, v["outputs"])
+    problem = problem_at(
+        paths, posture, out, q=q, load_n=load_n, settings=fs, angles_overridden=overridden,
+        provenance=sc.provenance(),
+    )  # fmt: skip
+    keep = problem_columns(paths, fs).keep
+    x, mu, nu = v["forces"], v["mu"], v["nu"]
+    if keep is not None:
+        x, mu, nu = x[keep], mu[keep], nu[keep]
+    solution = kernel_solution(
+        problem, x, v["lam"], mu, nu,
+        solved_status(ans.iterations, float(v["residual"][0])), ans.seconds,
+    )  # fmt: skip
+    reactions = reactions_from(out, v["rforce"], v["rmoment"] * NM_PER_NMM, v["hinge"])
+    return Outcome(sc.label, posture.name, load_n, paths, solution, reactions)
+
+
+def _kernel_solver(paths: PathModel, settings: ForceSettings, load) -> PostureSolver:
+    """The batch kernel's solver of ``paths`` under ``settings`` and ``load``, made once
+    (the angles are checked before, so the kernel checks no range)."""
+    cache = paths._kernel_solvers
+    key = (settings.key(), id(load))
+    hit = cache.get(key)
+    if hit is None or hit[0] is not load:  # the entry holds the load: its id is not reused
+        if len(cache) >= 64:
+            cache.clear()
+        solver = posture_solver(paths, load=load, settings=settings, allow_out_of_range=True)
+        hit = cache[key] = (load, solver)
+    return hit[1]
 
 
 def _solve_with_extras(paths, posture, sc: Scenario, load_n, solver, kwargs) -> Outcome:
@@ -417,14 +470,11 @@ def run_posture(
 ) -> Outcome:
     """Solve one posture on ``pm``; raises :class:`InfeasibleLoad` when the load cannot be
     balanced (use :func:`solve_posture` or :func:`run` to get it as an outcome instead)."""
-    sc = Scenario(
-        label="custom" if (without or pcsa_scale) else "intact",
-        without=tuple(without),
-        pcsa_scale=dict(pcsa_scale or {}),
-        criterion=criterion,
-        sigma_max=sigma_max,
-        pcsa_set=pcsa_set,
-    )
+    options = (tuple(without), tuple((pcsa_scale or {}).items()), criterion, sigma_max, pcsa_set)
+    try:
+        sc = _scenario_of(*options)
+    except TypeError:  # an unhashable option (a criterion object that is not)
+        sc = _scenario_of.__wrapped__(*options)
     out = solve_posture(
         pm,
         posture,
@@ -435,6 +485,20 @@ def run_posture(
         allow_out_of_range=allow_out_of_range,
     )
     return out.raise_for_status()
+
+
+@functools.lru_cache(maxsize=64)
+def _scenario_of(without, pcsa_scale, criterion, sigma_max, pcsa_set) -> Scenario:
+    """The scenario of :func:`run_posture`'s options (made and validated once per options:
+    a scenario is frozen, so calls with the same options share it)."""
+    return Scenario(
+        label="custom" if (without or pcsa_scale) else "intact",
+        without=without,
+        pcsa_scale=dict(pcsa_scale),
+        criterion=criterion,
+        sigma_max=sigma_max,
+        pcsa_set=pcsa_set,
+    )
 
 
 def run_report(pm: PathModel, postures: Sequence[Posture], **kwargs) -> dict[str, Outcome]:

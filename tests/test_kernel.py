@@ -419,12 +419,13 @@ def test_the_c_kernel_takes_every_shared_constant_from_the_generated_header():
     assert int(defined["FL_MAXIT"]) == qp.MAXIT and int(defined["FL_N_ANGLES"]) == 5
     statuses = re.findall(r"FL_(\w+) = (\d+)", header)
     assert [(n, int(i)) for n, i in statuses] == [(n, i) for i, n in enumerate(qp.STATUS_NAMES)]
-    # the info array Python builds has one entry per enumerated field, in order
+    # the info array Python builds has one entry per enumerated field, in order, then the
+    # surface of each equilibrium DOF (lay[L_SIZE + j])
     lay = make_layout(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
     info = config.info_values(lay)
-    assert len(info) == len(config.INFO_FIELDS) and info[config.INFO_FIELDS.index("ARM")] == (
-        lay.outputs["moment_arm"][0]
-    )
+    assert len(info) == len(config.INFO_FIELDS) + lay.n_dof
+    assert info[config.INFO_FIELDS.index("ARM")] == lay.outputs["moment_arm"][0]
+    assert info[len(config.INFO_FIELDS) :] == [0, 0, 1, 1, 2]  # cmc_fe, cmc_aa, mp x 2, ip
     # a changed constant changes the library's key
     key = build.library_key("x", "gcc")
     old = qp.MAXIT

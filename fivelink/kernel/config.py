@@ -32,6 +32,9 @@ INFO_FIELDS = (
     "MMAP",
     "MLOAD",
     "FRAME",
+    "CENTRE",
+    "AXPT",
+    "AXDIR",
 )
 #: The layout outputs whose offsets the info array carries, by field.
 INFO_OUTPUTS = {
@@ -43,16 +46,21 @@ INFO_OUTPUTS = {
     "MMAP": "reaction_moment_map",
     "MLOAD": "reaction_moment_load",
     "FRAME": "surface_frame",
+    "CENTRE": "surface_centre",
+    "AXPT": "axis_point",
+    "AXDIR": "axis_direction",
 }
 
 
 def info_values(layout) -> list[int]:
-    """The ``lay`` array of a :class:`~.layout.Layout`, in :data:`INFO_FIELDS` order."""
+    """The ``lay`` array of a :class:`~.layout.Layout`: the :data:`INFO_FIELDS` in order,
+    then per equilibrium DOF the joint surface whose reaction has no moment about it (its
+    index in ``SURFACE_NAMES``; ``lay[L_SIZE + j]`` in C)."""
     counts = {"NDOF": layout.n_dof, "M": layout.m, "NOUT": layout.n_out}
     counts.update(NPARAM=layout.n_params, NBLOCKS=layout.n_blocks)
     return [
         counts[f] if f in counts else layout.outputs[INFO_OUTPUTS[f]][0] for f in INFO_FIELDS
-    ]
+    ] + list(layout.dof_surfaces)
 
 
 def _real(x: float) -> str:

@@ -4,6 +4,8 @@ the calls into it. One :class:`Engine` per structure per process (:func:`engine_
 from __future__ import annotations
 
 import ctypes
+import functools
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -191,6 +193,7 @@ class Engine:
             _ptr(out["lam"]),
             out["iters"].ctypes.data_as(ip),
             _ptr(out["frames"]),
+            *(_ptr(out[k]) if k in out else None for k in ("outputs", "mu", "nu", "hinge")),
         )
 
     def solve_batch(self, q, qlo, qhi, check_range, p, load, h, ub, threads=None):
@@ -220,9 +223,14 @@ class Engine:
         out["frames"] = joint_frames(out["frames"])
         return out
 
-    def single_call(self, skeleton, check_range, p, h, ub):
+    def single_call(self, skeleton, check_range, p, h, ub, *, record: bool = False):
         """A zero-argument C call solving one posture into preallocated buffers: (call,
-        buffers); write ``buffers["q"]`` and ``buffers["load"]`` first."""
+        buffers); write ``buffers["q"]`` and ``buffers["load"]`` first. With ``record``, the
+        float outputs are views into one array ``buffers["record"]`` (one copy keeps them
+        all) and include ``outputs`` (n_out,), the posture function's whole output (what
+        :meth:`evaluate` gives) from the same evaluation, and the rest of the solution's
+        record: the bound multipliers ``mu``, ``nu`` (m,) and the reactions' moments about
+        their hinges ``hinge`` (n_dof,) [N·m] (``solution_record`` in ``fl_kernel.c``)."""
         assert self.lib is not None
         buf = {
             "q": np.zeros(N_ANGLES),
@@ -234,6 +242,9 @@ class Engine:
             "h": np.ascontiguousarray(h, dtype=float),
             "ub": np.ascontiguousarray(ub, dtype=float),
         }
+        if record:
+            block = np.zeros(self.record_size)
+            buf.update(self.record_views(block), record=block)
         inputs = [buf["p"], buf["load"], buf["h"], buf["ub"]]
         args = self._solve_args(
             1, 1, buf["q"], buf["qlo"], buf["qhi"], check_range, inputs, [0, 0, 0, 0], buf
@@ -244,6 +255,56 @@ class Engine:
             fn(*args)
 
         return call, buf
+
+    @functools.cached_property
+    def _record_slices(self) -> tuple[tuple[str, int, int, tuple[int, ...]], ...]:
+        m, n = self.layout.m, self.layout.n_dof
+        shapes = {
+            "outputs": (self.layout.n_out,),
+            "forces": (m,),
+            "lam": (n,),
+            "residual": (1,),
+            "rforce": (3, 3),
+            "rmoment": (3, 3),
+            "frames": (27,),
+            "mu": (m,),
+            "nu": (m,),
+            "hinge": (n,),
+        }
+        out, at = [], 0
+        for name, shape in shapes.items():
+            size = math.prod(shape)
+            out.append((name, at, at + size, shape))
+            at += size
+        return tuple(out)
+
+    @property
+    def record_size(self) -> int:
+        """Length of a single call's record array (:meth:`single_call`)."""
+        return self._record_slices[-1][2]
+
+    def record_views(self, record: np.ndarray, names=None) -> dict[str, np.ndarray]:
+        """The named views of a single call's record array (or of a copy of it); ``names``:
+        only these."""
+        return {
+            name: record[start:stop] if shape is None else record[start:stop].reshape(shape)
+            for name, start, stop, shape in self._record_parts(names)
+        }
+
+    def _record_parts(self, names: frozenset | None) -> tuple:
+        """(name, start, stop, shape or None for 1-D) of the record's parts in ``names``."""
+        parts = self._parts_of.get(names)
+        if parts is None:
+            parts = self._parts_of[names] = tuple(
+                (name, start, stop, shape if len(shape) > 1 else None)
+                for name, start, stop, shape in self._record_slices
+                if names is None or name in names
+            )
+        return parts
+
+    @functools.cached_property
+    def _parts_of(self) -> dict:
+        return {}
 
     def _solve_batch_python(self, q, qlo, qhi, check_range, args, strides, out):
         """The same as ``fl_solve_batch``, one sample at a time (no compiler)."""

@@ -436,6 +436,16 @@ typedef void (*fl_sample_fn)(int k, fl_work *wk, const void *ctx);
 
 static int for_samples(int N, int nthreads, int n_out, fl_sample_fn fn, const void *ctx) {
     int failed = 0;
+    if (nthreads == 1 || N == 1) { /* no parallel region: one posture costs a few us */
+        fl_work wk;
+        if (work_alloc(&wk, n_out) != 0) {
+            failed = 1;
+        } else {
+            for (int k = 0; k < N; ++k) fn(k, &wk, ctx);
+        }
+        work_free(&wk);
+        return failed;
+    }
 #pragma omp parallel num_threads(nthreads) reduction(| : failed)
     {
         fl_work wk;
@@ -474,9 +484,38 @@ typedef struct {
     const double *q, *qlo, *qhi, *p, *load, *h, *ub;
     long q_stride, p_stride, load_stride, h_stride, ub_stride;
     int check_range;
-    double *forces, *residual, *rforce, *rmoment, *lam_out, *frames;
+    double *forces, *residual, *rforce, *rmoment, *lam_out, *frames, *outs, *mu, *nu, *hinge;
     int *status, *iters;
 } solve_ctx;
+
+/* The rest of a solution's record (solve_sample, when asked for): the bound multipliers
+ * from the gradient g = 2 h x - R^T lam (mu = g where x = 0, nu = -g where x = ub; the
+ * kernel's forces are the primal of its multipliers, x = clip(R^T lam / 2h, 0, ub), so both
+ * are non-negative and complementary by construction), and per equilibrium DOF j the moment
+ * [N.m] of its surface's reaction (force F [N], moment M [N.m] about the surface centre c)
+ * about its axis (point a, unit u): (M + (c - a) x F) . u, zero at equilibrium (the formula
+ * of fivelink.reactions._moment_about, the same operations). */
+static void solution_record(const int *lay, int n, int m, const double *R, const double *h,
+                            const double *ub, const double *x, const double *lam,
+                            const double *o, const double *rf, const double *mo_nm,
+                            double *mu, double *nu, double *hinge) {
+    for (int i = 0; i < m; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < n; ++j) s += R[j * m + i] * lam[j];
+        double g = 2.0 * h[i] * x[i] - s;
+        int lower = x[i] <= 0.0, upper = !lower && x[i] >= ub[i];
+        mu[i] = lower ? g : 0.0;
+        nu[i] = upper ? -g : 0.0;
+    }
+    for (int j = 0; j < n; ++j) {
+        int sf = lay[L_SIZE + j];
+        const double *F = rf + 3 * sf, *M = mo_nm + 3 * sf, *c = o + lay[L_CENTRE] + 3 * sf;
+        const double *a = o + lay[L_AXPT] + 3 * j, *u = o + lay[L_AXDIR] + 3 * j;
+        double rx = c[0] - a[0], ry = c[1] - a[1], rz = c[2] - a[2];
+        hinge[j] = (M[0] + ry * F[2] - rz * F[1]) * u[0] + (M[1] + rz * F[0] - rx * F[2]) * u[1] +
+                   (M[2] + rx * F[1] - ry * F[0]) * u[2];
+    }
+}
 
 static void solve_sample(int k, fl_work *wk, const void *vctx) {
     const solve_ctx *c = (const solve_ctx *)vctx;
@@ -504,6 +543,7 @@ static void solve_sample(int k, fl_work *wk, const void *vctx) {
     if (st == FL_SOLVED) {
         double *o = wk->out;
         eval_one(qk, pk, wk, o);
+        if (c->outs) memcpy(c->outs + (long)k * lay[L_NOUT], o, sizeof(double) * lay[L_NOUT]);
         for (int j = 0; j < FL_NFRAME; ++j) fr[j] = o[lay[L_FRAME] + j];
         for (int b = 0; b < lay[L_NBLOCKS]; ++b)
             if (!(o[lay[L_MARGIN] + b] > 0.0)) st = FL_BAD_GEOMETRY;
@@ -519,6 +559,7 @@ static void solve_sample(int k, fl_work *wk, const void *vctx) {
             if (st != FL_SOLVED)
                 for (int i = 0; i < m; ++i) xk[i] = 0.0; /* no forces without a solution */
             if (st == FL_SOLVED) {
+                double mo_nm[FL_NR];
                 for (int r = 0; r < FL_NR; ++r) {
                     double f = o[lay[L_FLOAD] + r] * lk, mo = o[lay[L_MLOAD] + r] * lk;
                     for (int i = 0; i < m; ++i) {
@@ -526,8 +567,13 @@ static void solve_sample(int k, fl_work *wk, const void *vctx) {
                         mo += o[lay[L_MMAP] + i * FL_NR + r] * xk[i];
                     }
                     rf[r] = f;
+                    mo_nm[r] = mo;
                     rm[r] = mo / FL_NM_PER_NMM;
                 }
+                if (c->mu)
+                    solution_record(lay, n, m, R, hk, uk, xk, lamk, o, rf, mo_nm,
+                                    c->mu + (long)k * m, c->nu + (long)k * m,
+                                    c->hinge + (long)k * n);
             }
         }
     }
@@ -538,16 +584,19 @@ static void solve_sample(int k, fl_work *wk, const void *vctx) {
  * maps. Per-sample arrays have strides (0 = broadcast). Outputs: forces (N, m) [N], status
  * (N,), residual (N,) [N.mm], reaction forces (N, 3, 3) [N] and moments (N, 3, 3) [N.mm] in
  * the trapezium frame, multipliers (N, n_dof), iterations (N,), the joint surfaces' frames
- * (N, 27) as the posture function gives them (NaN where the posture was not evaluated). */
+ * (N, 27) as the posture function gives them (NaN where the posture was not evaluated), and,
+ * unless outs is NULL, the posture function's whole output (N, n_out) (left as it was where
+ * the posture was not evaluated). */
 int fl_solve_batch(int N, int nthreads, const int *lay, const double *q, long q_stride,
                    const double *qlo, const double *qhi, int check_range, const double *p,
                    long p_stride, const double *load, long load_stride, const double *h,
                    long h_stride, const double *ub, long ub_stride, double *forces, int *status,
                    double *residual, double *rforce, double *rmoment, double *lam_out,
-                   int *iters, double *frames) {
+                   int *iters, double *frames, double *outs, double *mu, double *nu,
+                   double *hinge) {
     solve_ctx c = {lay, q, qlo, qhi, p, load, h, ub, q_stride, p_stride, load_stride,
                    h_stride, ub_stride, check_range, forces, residual, rforce, rmoment,
-                   lam_out, frames, status, iters};
+                   lam_out, frames, outs, mu, nu, hinge, status, iters};
     return for_samples(N, nthreads, lay[L_NOUT], solve_sample, &c);
 }
 #endif /* FL_QP_ONLY */

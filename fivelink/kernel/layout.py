@@ -11,6 +11,7 @@ compile cache.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Sequence
@@ -56,6 +57,8 @@ class Layout:
         n_params: Length of ``p``.
         outputs: name -> (offset, shape) in the output vector (column-major blocks).
         n_out: Length of the output vector.
+        dof_surfaces: Per equilibrium DOF, the joint surface (index in ``SURFACE_NAMES``)
+            whose reaction has no moment about it.
     """
 
     spherical: bool
@@ -70,6 +73,7 @@ class Layout:
     n_params: int
     outputs: dict[str, tuple[int, tuple[int, ...]]]
     n_out: int
+    dof_surfaces: tuple[int, ...] = ()
 
     @property
     def n_dof(self) -> int:
@@ -110,14 +114,19 @@ class Layout:
         """One output of a flat output vector (or of a batch, rows = samples; a
         :class:`~fivelink.kernel.posture_map.PostureMap` reads its own vector)."""
         out = getattr(out, "vector", out)
-        off, shape = self.outputs[name]
-        size = math.prod(shape)
-        block = out[..., off : off + size]
-        return (
-            block.reshape(*out.shape[:-1], *shape[::-1]).swapaxes(-1, -2)
-            if len(shape) == 2
-            else block
-        )
+        start, stop, shape = self._views[name]
+        block = out[..., start:stop]
+        if shape is None:
+            return block
+        return block.reshape(*out.shape[:-1], *shape).swapaxes(-1, -2)
+
+    @functools.cached_property
+    def _views(self) -> dict[str, tuple[int, int, tuple[int, ...] | None]]:
+        """name -> (start, stop, stored shape of a 2-D output or None), made once."""
+        return {
+            name: (off, off + math.prod(shape), shape[::-1] if len(shape) == 2 else None)
+            for name, (off, shape) in self.outputs.items()
+        }
 
 
 # offsets of the fixed part of p
@@ -195,6 +204,10 @@ def make_layout(
         n_params=at,
         outputs=outputs,
         n_out=off,
+        dof_surfaces=tuple(
+            next(k for k, s in enumerate(SURFACE_NAMES) if d in thumb.surface_dofs(s))
+            for d in thumb.dof_names
+        ),
     )
 
 

@@ -56,7 +56,11 @@ def format_result(res: Outcome) -> str:
         ),
         *_passive_lines(prob),
         f"solver: {sol.solver} (status '{sol.status}', {sol.solve_time * 1e3:.2f} ms, "
-        f"active set exact after {sol.refine_iterations} iteration(s))",
+        + (
+            f"active set exact after {sol.refine_iterations} iteration(s))"
+            if sol.refine_iterations
+            else "one kernel call: forces the primal of its multipliers, no refinement)"
+        ),
         "",
         "Muscle forces (minimum sum of squared stress)",
     ]

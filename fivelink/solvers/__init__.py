@@ -81,6 +81,38 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
     return solution
 
 
+def kernel_solution(
+    problem: StressProblem,
+    forces: np.ndarray,
+    lam: np.ndarray,
+    mu: np.ndarray,
+    nu: np.ndarray,
+    status: str,
+    elapsed: float,
+) -> Solution:
+    """The batch kernel's answer at one posture as a solution, in the problem's columns:
+    forces [N], equilibrium multipliers ``lam`` and bound multipliers ``mu``, ``nu`` (scaled
+    units), with no active-set refinement. Checked by the kernel: it reports a solution
+    only when the equilibrium residual is within
+    :func:`~fivelink.tolerances.residual_tolerance` (else ``CHECK_FAILED``), and its forces
+    are the primal of its multipliers, x = clip(R^T lam / 2h, 0, ub), so bounds,
+    complementarity and the signs of mu = g (where x = 0) and nu = -g (where x = ub),
+    g = 2 h x - R^T lam, hold by construction and stationarity to round-off
+    (:meth:`~fivelink.solution.Solution.check` passes on it: tested)."""
+    return Solution(
+        problem=problem,
+        forces=forces,
+        solver="exact",
+        status=status,
+        solve_time=elapsed,
+        backend_forces=forces,
+        lam=lam,
+        mu=mu,
+        nu=nu,
+        refine_iterations=0,
+    )
+
+
 def _solve_exact(problem: StressProblem, qp: ScaledQP, backend):
     """The exact kernel; its infeasibility verdict is diagnosed by NNLS, and a problem it
     does not solve goes to the general backends (say so in the status)."""

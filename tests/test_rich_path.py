@@ -1,0 +1,138 @@
+"""The one-call rich path (``solve_posture`` on the compiled kernel: evaluation, QP, bound
+multipliers, reactions and their hinge moments in one C call) against the general path it
+replaces (``build_problem`` -> ``solve`` with the active-set refinement -> ``joint_reactions``
+from the Python maps): the same problem, forces, multipliers and reactions to round-off, the
+same checks passing, and the same outcomes where the kernel does not solve."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import fivelink as fl
+from fivelink.exceptions import PathGeometryError
+from fivelink.problem import build_problem
+from fivelink.reactions import joint_reactions
+from fivelink.solvers import solve
+
+from .conftest import random_q
+
+CASES = {
+    "intact": {},
+    "sigma-max": {"sigma_max": 25.0},
+    "without": {"without": ("APB", "OPP")},
+    "pcsa-scale": {"pcsa_scale": {"FPB": 0.5}},
+}
+
+
+def _general(pm, posture, q, sc):
+    """The general path's solution and reactions (the refinement runs on every backend)."""
+    problem = build_problem(
+        pm, posture, q=q, load_n=10.0, settings=sc.settings, provenance=sc.provenance()
+    )
+    sol = solve(problem, "exact")
+    return problem, sol, joint_reactions(pm, sol)
+
+
+def _compare(pm, posture, q, kw):
+    sc = fl.Scenario(label="custom", **kw)
+    fast = fl.solve_posture(pm, posture, q=q, scenario=sc, load_n=10.0)
+    problem, sol, rx = _general(pm, posture, q, sc)
+    fp, fs = fast.solution.problem, fast.solution
+    assert fs.refine_iterations == 0 and sol.refine_iterations >= 1
+    # the same problem
+    assert fp.muscles == problem.muscles and fp.removed == problem.removed
+    for name in ("R", "tau", "pcsa", "upper", "lengths", "q"):
+        np.testing.assert_array_equal(getattr(fp, name), getattr(problem, name), err_msg=name)
+    np.testing.assert_array_equal(fp.applied.point, problem.applied.point)
+    np.testing.assert_array_equal(fp.applied.force, problem.applied.force)
+    assert {**fp.provenance} == {**problem.provenance}
+    # the same solution, to round-off, and the general checks pass on the kernel's record
+    scale = max(1.0, float(np.max(sol.forces)))
+    np.testing.assert_allclose(fs.forces, sol.forces, rtol=0, atol=1e-10 * scale)
+    lam_scale = max(1.0, float(np.max(np.abs(sol.lam))))
+    np.testing.assert_allclose(fs.lam, sol.lam, rtol=0, atol=1e-8 * lam_scale)
+    g_scale = max(1.0, float(np.max(np.abs(sol.mu))), float(np.max(np.abs(sol.nu))))
+    np.testing.assert_allclose(fs.mu, sol.mu, rtol=0, atol=1e-8 * g_scale)
+    np.testing.assert_allclose(fs.nu, sol.nu, rtol=0, atol=1e-8 * g_scale)
+    assert np.all(fs.mu >= 0) and np.all(fs.nu >= 0)
+    fs.check()
+    # the same reactions; their moments about the joint's own hinges vanish
+    for name, r in rx.items():
+        f = fast.reactions[name]
+        np.testing.assert_allclose(f.force, r.force, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(f.moment, r.moment, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_array_equal(f.centre, r.centre)
+        np.testing.assert_array_equal(f.frame, r.frame)
+        assert f.hinge_moments.shape == r.hinge_moments.shape
+        np.testing.assert_allclose(f.hinge_moments, 0.0, atol=1e-12 * scale)
+        np.testing.assert_allclose(f.hinge_moments, r.hinge_moments, atol=1e-12 * scale)
+    # run_posture is this path too
+    same = fl.run_posture(pm, posture, q=q, **kw)
+    np.testing.assert_array_equal(same.solution.forces, fs.forces)
+    return fast
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_rich_path_is_the_general_path(paths, task_postures, skeleton, case):
+    kw = CASES[case]
+    rng = np.random.default_rng(11)
+    solved = 0
+    for posture in task_postures.values():
+        for q in [posture.q, *random_q(skeleton, rng, 6)]:
+            try:
+                _general(paths, posture, q, fl.Scenario(**kw))
+            except (fl.InfeasibleLoad, PathGeometryError) as exc:
+                # where the general path cannot solve, the rich path says the same
+                with pytest.raises(type(exc)) as got:
+                    fl.run_posture(paths, posture, q=q, **kw)
+                assert str(got.value) == str(exc)
+                continue
+            _compare(paths, posture, q, kw)
+            solved += 1
+    assert solved >= 8
+
+
+def test_rich_path_on_a_spherical_cmc(sph_paths, sph_skeleton):
+    # six equilibrium DOFs: the ball's three rows belong to the CMC's reaction
+    posture = fl.load_posture("wide-grasp", skeleton=sph_skeleton)  # the one it balances
+    fast = _compare(sph_paths, posture, posture.q, {})
+    assert fast.reactions["cmc"].hinge_moments.shape == (3,)
+
+
+def test_outcomes_are_their_own_and_read_only(paths, task_postures):
+    posture = task_postures["key-pinch"]
+    first = fl.run_posture(paths, posture)
+    forces = first.solution.forces.copy()
+    cmc = first.reactions["cmc"].force.copy()
+    fl.run_posture(paths, posture, load_n=50.0)  # the kernel's buffers are written again
+    np.testing.assert_array_equal(first.solution.forces, forces)
+    np.testing.assert_array_equal(first.reactions["cmc"].force, cmc)
+    with pytest.raises(ValueError, match="read-only"):
+        first.solution.problem.lengths[0] = 0.0
+
+
+def test_rich_path_from_threads(paths, task_postures):
+    # each thread has its own kernel buffers: results equal the single-threaded ones
+    names = list(task_postures)
+    want = {n: fl.run_posture(paths, task_postures[n]).forces() for n in names}
+    got: dict[str, list] = {n: [] for n in names}
+    errors: list[BaseException] = []
+
+    def work(n):
+        try:
+            for _ in range(50):
+                got[n].append(fl.run_posture(paths, task_postures[n]).forces())
+        except BaseException as exc:  # noqa: BLE001 (reported below)
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(n,)) for n in names]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    for n in names:
+        assert all(f == want[n] for f in got[n])
