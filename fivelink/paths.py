@@ -170,7 +170,8 @@ def check_margins(pm: PathModel, margins: np.ndarray, q: np.ndarray) -> None:
         angles = ", ".join(f"{j}={a / DEG:.1f}" for j, a in zip(JOINT_NAMES, qq, strict=True))
         raise PathGeometryError(
             f"{pm.margin_labels[k]} has no valid geometry at {angles} deg ("
-            + "; ".join(f"{b.kind}: {b.invalid}" for b in BLOCK_KINDS.values())
+            # the kinds by letter
+            + "; ".join(f"{x}: {BLOCK_KINDS[x].invalid}" for x in sorted(BLOCK_KINDS))
             + ")"
         )
 

@@ -14,6 +14,8 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .blocks import BLOCK_KINDS
+
 #: Hinges in the paper's order, proximal to distal.
 JOINT_NAMES: tuple[str, ...] = ("cmc_fe", "cmc_aa", "mp_fe", "mp_aa", "ip_fe")
 #: Joint angles of a posture (the length of q), from the joints' names.
@@ -29,8 +31,6 @@ BODY_NAMES: tuple[str, ...] = (
 )
 #: The nine muscle-tendon units of the paper.
 MUSCLE_NAMES: tuple[str, ...] = ("FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI")
-#: Building blocks of the tendon paths.
-BLOCK_KINDS: tuple[str, ...] = ("A", "B", "E", "F", "W", "S")
 #: CMC joint types.
 CMC_TYPES: tuple[str, ...] = ("hinges", "spherical")
 #: Equilibrium DOFs of a spherical CMC: moments about the trapezium-frame axes through its centre.
@@ -185,12 +185,15 @@ class ControlPoint:
 class Block:
     """One building block of a tendon path.
 
+    Which fields a kind needs, and how many points, its registered
+    :class:`~fivelink.blocks.BlockKind` says (:data:`fivelink.blocks.BLOCK_KINDS`).
+
     Attributes:
-        kind: ``A`` straight polyline, ``B`` Landsmeer III arc, ``E`` dorsal circular arc
-            (radius 1.3 x chord), ``F`` quartic arc (C1 with its neighbours), ``W`` over a
-            wrapping cylinder, ``S`` over a wrapping sphere.
+        kind: The kind's letter: ``A`` straight polyline, ``B`` Landsmeer III arc, ``E``
+            dorsal circular arc (radius 1.3 x chord), ``F`` quartic arc (C1 with its
+            neighbours), ``W`` over a wrapping cylinder, ``S`` over a wrapping sphere, ...
         points: Control points the block runs through, in path order (A: two or more;
-            B, E, F: exactly two, start and end).
+            the others: exactly two, start and end).
         joint: Hinge the block crosses (B: the arc lies in the plane normal to it; E: the arc
             bulges away from it).
         before: B and F: point before ``points[0]`` that sets the incoming tangent.
@@ -243,8 +246,10 @@ class Tendon:
 def check_tendon(t: Tendon) -> None:
     """Raise :class:`~fivelink.exceptions.InvalidValue` unless a tendon built in Python is as
     consistent as one read from a file: an identifier name, unique point names in known bodies,
-    blocks that name defined points, join end to start and match the pattern, and positive
-    PCSAs. (The file reader checks the same with the file and key in its errors.)"""
+    blocks of registered kinds that name defined points, have the points and fields their kind
+    asks for (its :class:`~fivelink.blocks.BlockKind`), join end to start and match the
+    pattern, and positive PCSAs. (The file reader checks the same with the file and key in its
+    errors.)"""
     from .exceptions import InvalidValue
 
     def fail(msg: str) -> InvalidValue:
@@ -260,8 +265,10 @@ def check_tendon(t: Tendon) -> None:
             raise fail(f"point '{p.name}' is on unknown body '{p.body}' ({', '.join(BODY_NAMES)})")
     if not t.blocks:
         raise fail("no blocks")
+    bodies = {p.name: p.body for p in t.points}
     for b in t.blocks:
-        if b.kind not in BLOCK_KINDS:
+        kind = BLOCK_KINDS.get(b.kind)
+        if kind is None:
             raise fail(f"unknown block kind '{b.kind}' ({', '.join(BLOCK_KINDS)})")
         used = [
             *b.points,
@@ -271,19 +278,15 @@ def check_tendon(t: Tendon) -> None:
         missing = [x for x in used if x not in names]
         if missing:
             raise fail(f"block {b.kind} names undefined points {missing}")
-        if len(b.points) < 2 or (b.kind != "A" and len(b.points) != 2):
+        if len(b.points) < 2 or (not kind.polyline and len(b.points) != 2):
             raise fail(f"block {b.kind} has {len(b.points)} points")
-        if b.kind in "BE" and b.joint not in JOINT_NAMES:
+        if kind.needs_joint and b.joint not in JOINT_NAMES:
             raise fail(f"block {b.kind} needs its hinge, one of {', '.join(JOINT_NAMES)}")
-        if b.kind in "BF" and (b.before is None or b.after is None):
+        if kind.needs_tangents and (b.before is None or b.after is None):
             raise fail(f"block {b.kind} needs 'before' and 'after' points")
-        if b.kind == "W":
-            check_wrap(b, {p.name: p.body for p in t.points}, fail)
-        if b.kind == "S":
-            if b.centre is None:
-                raise fail("block S needs 'centre': the control point at the sphere's centre")
-            if b.radius is None or not (np.isfinite(b.radius) and b.radius > 0):
-                raise fail(f"block S needs a positive finite radius, got {b.radius}")
+        kind.check_fields(b, bodies, fail)
+        if kind.has_radius and (b.radius is None or not (np.isfinite(b.radius) and b.radius > 0)):
+            raise fail(f"block {b.kind} needs a positive finite radius, got {b.radius}")
     for prev, nxt in zip(t.blocks[:-1], t.blocks[1:], strict=True):
         if prev.points[-1] != nxt.points[0]:
             raise fail(f"blocks do not join ('{prev.points[-1]}' then '{nxt.points[0]}')")
@@ -292,19 +295,6 @@ def check_tendon(t: Tendon) -> None:
     bad = {k: v for k, v in t.pcsa.items() if not (np.isfinite(v) and v > 0)}
     if bad:
         raise fail(f"PCSA must be positive, got {bad}")
-
-
-def check_wrap(b: Block, bodies: Mapping[str, str], fail) -> None:
-    """A W block's cylinder: two distinct axis points on one body and a positive radius."""
-    if b.axis is None or len(b.axis) != 2 or b.axis[0] == b.axis[1]:
-        raise fail("block W needs 'axis': two different control points on the cylinder's axis")
-    if bodies[b.axis[0]] != bodies[b.axis[1]]:
-        raise fail(
-            f"block W: axis points '{b.axis[0]}' ({bodies[b.axis[0]]}) and '{b.axis[1]}' "
-            f"({bodies[b.axis[1]]}) must be on one body"
-        )
-    if b.radius is None or not (np.isfinite(b.radius) and b.radius > 0):
-        raise fail(f"block W needs a positive finite radius, got {b.radius}")
 
 
 @dataclass(frozen=True)

@@ -142,16 +142,90 @@ def test_b_display_path_is_the_model_arc(theta):
 
 
 def test_every_block_kind_is_registered_once_in_its_own_module():
-    """The registry is the one list of kinds: the file format's letters (spec.BLOCK_KINDS)
-    are the registered ones, each kind lives in the module named after it, and the geometry
-    error names every kind's failure."""
+    """The registry is the one list of kinds, in the tendon files' alphabet (the order every
+    choice list shows); each kind lives in the module named after it with all its rules (its
+    length, its drawing), and the geometry error names every kind's failure."""
     import importlib
 
-    from fivelink import blocks, spec
+    from fivelink import blocks
 
-    assert sorted(blocks.BLOCK_KINDS) == sorted(spec.BLOCK_KINDS)
+    assert list(blocks.BLOCK_KINDS) == ["A", "B", "E", "F", "W", "S"]
     for letter, kind in blocks.BLOCK_KINDS.items():
         module = importlib.import_module(f"fivelink.blocks.{letter.lower()}")
         assert kind.length.__module__ == module.__name__ and kind.invalid, letter
-    assert sorted(k for k, v in blocks.BLOCK_KINDS.items() if v.has_radius) == ["S", "W"]
-    assert [k for k, v in blocks.BLOCK_KINDS.items() if v.hinge_nodes] == ["B"]
+        assert kind.sample.__module__ == module.__name__, letter
+
+    def having(flag):
+        return [k for k, v in blocks.BLOCK_KINDS.items() if getattr(v, flag)]
+
+    assert having("polyline") == ["A"]
+    assert having("needs_joint") == ["B", "E"]
+    assert having("needs_tangents") == ["B", "F"]
+    assert having("hinge_nodes") == ["B"]
+    assert having("has_radius") == ["W", "S"]
+
+
+@pytest.fixture
+def kind_z():
+    """A kind registered from outside the package: a chord that names the hinge it crosses
+    and is drawn through that hinge's axis point (removed again after the test)."""
+    from fivelink.blocks import BLOCK_KINDS, BlockKind, register
+
+    kind = register(
+        BlockKind(
+            "Z",
+            "a chord over a named hinge (a test's kind)",
+            lambda b, pos, radius: blocks.length_a([pos[p] for p in b.points]),
+            lambda b, at, dofs, pts, dirs: np.array(
+                [at(b.points[0]), pts[dofs.index(b.joint)], at(b.points[1])]
+            ),
+            needs_joint=True,
+            invalid="a zero-length chord",
+        )
+    )
+    yield kind
+    del BLOCK_KINDS["Z"]
+
+
+def test_a_new_kind_is_read_checked_measured_and_drawn_from_its_registration(
+    kind_z, thumb, tmp_path
+):
+    """Adding a kind is its registration: the tendon-file reader, the data objects' check,
+    the path length and the 3D view take its rules from the registered object."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from fivelink import io
+    from fivelink.exceptions import DataFileError, InvalidValue
+    from fivelink.model import body_placements, dof_axes
+    from fivelink.resources import data_dir
+    from fivelink.view.scene import tendon_polyline
+
+    text = (data_dir("tendons") / "ADP.toml").read_text()
+    assert text.count('kind = "A"') == 1 and text.count('pattern = "A"') == 1
+    text = text.replace('pattern = "A"', 'pattern = "Z"')
+    (tmp_path / "ADP.toml").write_text(text.replace('kind = "A"', 'kind = "Z"'))
+    with pytest.raises(DataFileError, match=r"missing key 'blocks\[0\]\.joint' \(block Z crosses"):
+        io.load_tendon(tmp_path / "ADP.toml")
+    (tmp_path / "ADP.toml").write_text(text.replace('kind = "A"', 'kind = "Z"\njoint = "mp_fe"'))
+    t = io.load_tendon(tmp_path / "ADP.toml")
+    assert [(b.kind, b.joint) for b in t.blocks] == [("Z", "mp_fe")]
+    with pytest.raises(InvalidValue, match="block Z needs its hinge, one of cmc_fe"):
+        dataclasses.replace(t, blocks=(dataclasses.replace(t.blocks[0], joint=None),))
+    (tmp_path / "ADP.toml").write_text(text.replace('kind = "A"', 'kind = "Y"'))
+    with pytest.raises(DataFileError, match="'Y' is not one of A, B, E, F, W, S, Z$"):
+        io.load_tendon(tmp_path / "ADP.toml")
+
+    pos = {p.name: ca.SX.sym(p.name, 3) for p in t.points}
+    length, margins = blocks.tendon_length(t, pos)
+    f = ca.Function("f", list(pos.values()), [length, margins[0]])
+    ends = [p.position for p in t.points]
+    chord = float(np.linalg.norm(ends[1] - ends[0]))
+    assert [float(v) for v in f(*ends)] == pytest.approx([chord, chord], rel=1e-12)
+
+    q = np.zeros(len(thumb.dof_names))
+    placements = body_placements(thumb, q)
+    axis_pts, axis_dirs = dof_axes(thumb, placements)
+    line = tendon_polyline(SimpleNamespace(thumb=thumb), t, placements, axis_pts, axis_dirs)
+    assert line.shape == (3, 3)
+    np.testing.assert_array_equal(line[1], axis_pts[thumb.dof_names.index("mp_fe")])

@@ -11,9 +11,10 @@ reactions). Every block also returns a *margin*: positive while its geometry is 
 
 Units: any consistent length unit (fivelink passes metres).
 
-Each kind is one module of this package that registers itself (:mod:`.registry`); adding a
-kind is a new module, imported below, and its tests (plus its reading and checking rules in
-:mod:`fivelink.spec` / :mod:`fivelink.io.tendons` and its drawing in :mod:`fivelink.view`).
+Each kind is one module of this package that registers itself (:mod:`.registry`) with all
+its rules: its fields and point count (read by :mod:`fivelink.io.tendons`, checked by
+:mod:`fivelink.spec`), its length, its drawing (:mod:`fivelink.view`). Adding a kind is a new
+module, imported below, and its tests.
 """
 
 from __future__ import annotations
@@ -24,17 +25,24 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..spec import JOINT_NAMES, Skeleton, Tendon
+from .registry import BLOCK_KINDS, BlockKind, register
+
+# The kinds register on import, in this order: the tendon files' alphabet, as every choice
+# list shows it. A new kind is one more module here.
+# isort: off
 from .a import length_a
 from .b import length_b, sample_b
 from .e import E_LENGTH_RATIO, E_RADIUS_RATIO, length_e, sample_e
 from .f import F_MAX_TANGENT_ANGLE, length_f, sample_f
-from .registry import BLOCK_KINDS, BlockKind, register
-from .s import length_s, sample_s, wrap_angle_sphere
 from .w import W_MAX_WRAP, length_w, sample_w, wrap_angle
+from .s import length_s, sample_s, wrap_angle_sphere
+
+# isort: on
 
 if TYPE_CHECKING:
     import casadi as ca
+
+    from ..spec import Skeleton, Tendon
 else:
     from .._lazy import casadi as ca
 
@@ -75,10 +83,11 @@ def tendon_nodes(skeleton: Skeleton, tendon: Tendon) -> tuple[TendonNode, ...]:
     layout, the node forces): its control points, then per B block two points on that block's
     hinge axis (fixed in the hinge's parent body)."""
     nodes = [TendonNode(p.name, p.body, point=i) for i, p in enumerate(tendon.points)]
+    joint_names = [j.name for j in skeleton.joints]  # JOINT_NAMES (this package is below spec)
     for b in tendon.blocks:
         if BLOCK_KINDS[b.kind].hinge_nodes:
-            assert b.joint is not None  # io checks that a B block names its hinge
-            j = JOINT_NAMES.index(b.joint)
+            assert b.joint is not None  # spec checks that a B block names its hinge
+            j = joint_names.index(b.joint)
             parent = skeleton.joints[j].parent
             nodes.append(TendonNode(f"axis:{b.joint}", parent, axis_of=j, lever=0.0))
             nodes.append(TendonNode(f"axis:{b.joint}+u", parent, axis_of=j, lever=1.0))

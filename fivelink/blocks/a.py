@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:
     import casadi as ca
 else:
@@ -28,11 +30,17 @@ def length_a(points: list[ca.SX]) -> tuple[ca.SX, ca.SX]:
     return total, margin
 
 
+def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
+    return np.array([at(n) for n in b.points])
+
+
 register(
     BlockKind(
         "A",
         "straight polyline",
         lambda b, pos, radius: length_a([pos[p] for p in b.points]),
+        _sample,
+        polyline=True,
         invalid="a zero-length segment",
     )
 )

@@ -117,6 +117,18 @@ def sample_b(before, s1, s2, after, a, u, n: int = 24) -> np.ndarray:
     return planar + (s1 - p1) + k[:, None] * lift * nrm
 
 
+def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
+    j = dof_names.index(b.joint)
+    return sample_b(
+        at(b.before),
+        at(b.points[0]),
+        at(b.points[1]),
+        at(b.after),
+        axis_points[j],
+        axis_directions[j],
+    )
+
+
 register(
     BlockKind(
         "B",
@@ -129,6 +141,9 @@ register(
             pos[f"axis:{b.joint}"],
             pos[f"axis:{b.joint}+u"],
         ),
+        _sample,
+        needs_joint=True,
+        needs_tangents=True,
         hinge_nodes=True,
         invalid="the Landsmeer arc no longer fits",
     )

@@ -52,11 +52,19 @@ def sample_e(p0: np.ndarray, p1: np.ndarray, away_from: np.ndarray, n: int = 16)
     return np.array([centre + r * (math.cos(p) * yv - math.sin(p) * x) for p in phis])[::-1] * 1.0
 
 
+def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
+    # bulge away from the joint it crosses (a spherical CMC: from its centre)
+    j = dof_names.index(b.joint) if b.joint in dof_names else 0
+    return sample_e(at(b.points[0]), at(b.points[1]), axis_points[j])
+
+
 register(
     BlockKind(
         "E",
         "dorsal circular arc, radius 1.3 x chord",
         lambda b, pos, radius: length_e(pos[b.points[0]], pos[b.points[1]]),
+        _sample,
+        needs_joint=True,
         invalid="a zero-length chord",
     )
 )

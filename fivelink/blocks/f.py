@@ -82,6 +82,10 @@ def sample_f(before, s, e, after, n: int = 16) -> np.ndarray:
     return np.array([s + xx * x + ca_ * xx**4 + cb_ * xx**2 + m1 * xx for xx in xs])
 
 
+def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
+    return sample_f(at(b.before), at(b.points[0]), at(b.points[1]), at(b.after))
+
+
 register(
     BlockKind(
         "F",
@@ -89,6 +93,8 @@ register(
         lambda b, pos, radius: length_f(
             pos[str(b.before)], pos[b.points[0]], pos[b.points[1]], pos[str(b.after)]
         ),
+        _sample,
+        needs_tangents=True,
         invalid="a tangent is 75 deg or more from the chord",
     )
 )

@@ -77,12 +77,30 @@ def _length(b, pos, radius):
     return length_s(pos[b.points[0]], pos[b.points[1]], pos[b.centre], r)
 
 
+def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
+    assert b.centre is not None and b.radius is not None
+    return sample_s(at(b.points[0]), at(b.points[1]), at(b.centre), b.radius)
+
+
+def _read(table, defined: set[str]) -> dict:
+    """``centre``: the control point at the sphere's centre."""
+    return {"centre": table.str("centre", sorted(defined))}
+
+
+def _check(b, bodies, fail) -> None:
+    if b.centre is None:
+        raise fail("block S needs 'centre': the control point at the sphere's centre")
+
+
 register(
     BlockKind(
         "S",
         "over a wrapping sphere",
         _length,
+        _sample,
         has_radius=True,
+        read_fields=_read,
+        check_fields=_check,
         invalid="a point inside the sphere or the centre on the tendon's line",
     )
 )

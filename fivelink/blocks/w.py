@@ -112,9 +112,38 @@ def sample_w(p0, p1, c0, c1, radius: float, n: int = 24) -> np.ndarray:
 
 
 def _length(b, pos, radius):
-    assert b.axis is not None and b.radius is not None  # spec.check_wrap
+    assert b.axis is not None and b.radius is not None  # spec.check_tendon
     r = radius if radius is not None else b.radius
     return length_w(pos[b.points[0]], pos[b.points[1]], pos[b.axis[0]], pos[b.axis[1]], r)
+
+
+def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
+    assert b.axis is not None and b.radius is not None
+    return sample_w(at(b.points[0]), at(b.points[1]), at(b.axis[0]), at(b.axis[1]), b.radius)
+
+
+def _read(table, defined: set[str]) -> dict:
+    """``axis``: two control points on the cylinder's axis."""
+    names = table.str_list("axis")
+    for a in names:
+        if a not in defined:
+            raise table.fail(
+                "axis", f"unknown control point '{a}'; defined: {', '.join(sorted(defined))}"
+            )
+    if len(names) != 2:
+        raise table.fail("axis", "block W: two control points on the cylinder's axis")
+    return {"axis": (names[0], names[1])}
+
+
+def _check(b, bodies, fail) -> None:
+    """The cylinder's axis: two distinct control points on one body."""
+    if b.axis is None or len(b.axis) != 2 or b.axis[0] == b.axis[1]:
+        raise fail("block W needs 'axis': two different control points on the cylinder's axis")
+    if bodies[b.axis[0]] != bodies[b.axis[1]]:
+        raise fail(
+            f"block W: axis points '{b.axis[0]}' ({bodies[b.axis[0]]}) and '{b.axis[1]}' "
+            f"({bodies[b.axis[1]]}) must be on one body"
+        )
 
 
 register(
@@ -122,7 +151,10 @@ register(
         "W",
         "over a wrapping cylinder, held on one side",
         _length,
+        _sample,
         has_radius=True,
+        read_fields=_read,
+        check_fields=_check,
         invalid="a point inside the cylinder or a wrap of 150 deg or more",
     )
 )

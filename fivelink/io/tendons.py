@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..blocks import BLOCK_KINDS
 from ..exceptions import DataFileError, InvalidValue
 from ..resources import data_dir
 from ..spec import (
-    BLOCK_KINDS,
     BODY_NAMES,
     JOINT_NAMES,
     MUSCLE_NAMES,
@@ -48,6 +48,7 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
     blocks = []
     for bt in root.tables("blocks"):
         kind = bt.str("kind", BLOCK_KINDS)
+        rules = BLOCK_KINDS[kind]
         pts = bt.str_list("points")
         for p in pts:
             if p not in seen:
@@ -57,35 +58,22 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
         joint = bt.str("joint", JOINT_NAMES) if bt.has("joint") else None
         before = bt.str("before", sorted(seen)) if bt.has("before") else None
         after = bt.str("after", sorted(seen)) if bt.has("after") else None
-        if kind == "A" and len(pts) < 2:
-            raise bt.fail("points", "block A needs at least two points")
-        if kind in "BEFWS" and len(pts) != 2:
+        if rules.polyline and len(pts) < 2:
+            raise bt.fail("points", f"block {kind} needs at least two points")
+        if not rules.polyline and len(pts) != 2:
             raise bt.fail("points", f"block {kind} spans exactly two points (start, end)")
-        if kind in "BE" and joint is None:
+        if rules.needs_joint and joint is None:
             raise DataFileError(
                 path, f"missing key '{bt.prefix}joint' (block {kind} crosses a hinge)"
             )
-        if kind in "BF" and (before is None or after is None):
+        if rules.needs_tangents and (before is None or after is None):
             raise DataFileError(
                 path,
                 f"missing key '{bt.prefix}{'before' if before is None else 'after'}' "
                 f"(block {kind} takes its tangents from the neighbouring points)",
             )
-        axis, radius, centre = None, None, None
-        if kind == "S":
-            centre = bt.str("centre", sorted(seen))
-            radius = bt.number("radius_mm", positive=True) * MM
-        if kind == "W":
-            axis_names = bt.str_list("axis")
-            for a in axis_names:
-                if a not in seen:
-                    raise bt.fail(
-                        "axis", f"unknown control point '{a}'; defined: {', '.join(sorted(seen))}"
-                    )
-            if len(axis_names) != 2:
-                raise bt.fail("axis", "block W: two control points on the cylinder's axis")
-            axis = (axis_names[0], axis_names[1])
-            radius = bt.number("radius_mm", positive=True) * MM
+        own = rules.read_fields(bt, seen)
+        radius = bt.number("radius_mm", positive=True) * MM if rules.has_radius else None
         blocks.append(
             Block(
                 kind=kind,
@@ -93,9 +81,8 @@ def load_tendon(name_or_path: str | Path, directory: str | Path | None = None) -
                 joint=joint,
                 before=before,
                 after=after,
-                axis=axis,
                 radius=radius,
-                centre=centre,
+                **own,
             )
         )
     for prev, nxt in zip(blocks[:-1], blocks[1:], strict=True):

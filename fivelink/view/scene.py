@@ -150,27 +150,7 @@ def tendon_polyline(pm, tendon, placements, axis_pts, axis_dirs) -> np.ndarray:
 
     pieces: list[np.ndarray] = []
     for b in tendon.blocks:
-        if b.kind == "A":
-            pts = np.array([w(n) for n in b.points])
-        elif b.kind == "E":
-            # bulge away from the joint it crosses (a spherical CMC: from its centre)
-            j = thumb.dof_names.index(b.joint) if b.joint in thumb.dof_names else 0
-            pts = blocks.sample_e(w(b.points[0]), w(b.points[1]), axis_pts[j])
-        elif b.kind == "B":
-            j = thumb.dof_names.index(b.joint)
-            pts = blocks.sample_b(
-                w(b.before), w(b.points[0]), w(b.points[1]), w(b.after), axis_pts[j], axis_dirs[j]
-            )
-        elif b.kind == "W":
-            assert b.axis is not None and b.radius is not None
-            pts = blocks.sample_w(
-                w(b.points[0]), w(b.points[1]), w(b.axis[0]), w(b.axis[1]), b.radius
-            )
-        elif b.kind == "S":
-            assert b.centre is not None and b.radius is not None
-            pts = blocks.sample_s(w(b.points[0]), w(b.points[1]), w(b.centre), b.radius)
-        else:
-            pts = blocks.sample_f(w(b.before), w(b.points[0]), w(b.points[1]), w(b.after))
+        pts = blocks.BLOCK_KINDS[b.kind].sample(b, w, thumb.dof_names, axis_pts, axis_dirs)
         pieces.append(pts if not pieces else pts[1:])
     return np.vstack(pieces)
 
