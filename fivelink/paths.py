@@ -116,10 +116,20 @@ class PathModel:
 
     @cached_property
     def _provenance(self) -> dict:
-        """Where this model came from (:func:`fivelink.problem.paths_provenance`, made once)."""
-        from .problem import _paths_provenance
+        """Where this model came from (:func:`fivelink.problem.paths_provenance`, made once):
+        skeleton name, file and MP order, tendon files."""
+        from .version import __version__
 
-        return _paths_provenance(self)
+        skel = self.thumb.skeleton
+        return {
+            "fivelink_version": __version__,
+            "model": skel.name,
+            "model_file": skel.path,
+            "mp_axis_order": skel.mp_axis_order,
+            "cmc_type": skel.cmc_type,
+            "tendons": list(self.names),
+            "tendon_files": [t.path for t in self.tendons],
+        }
 
     @cached_property
     def _problem_columns(self) -> dict:

@@ -35,7 +35,6 @@ from .paths import PathModel, check_margins, node_forces
 from .spec import JOINT_NAMES, Posture
 from .statics import AppliedLoad
 from .units import CM2, DEG, MM, N_MM
-from .version import __version__
 
 
 @dataclass(frozen=True)
@@ -325,19 +324,6 @@ def paths_provenance(pm: PathModel) -> dict[str, object]:
     new dict with new lists: the caller may extend them)."""
     base = pm._provenance
     return {**base, "tendons": list(base["tendons"]), "tendon_files": list(base["tendon_files"])}
-
-
-def _paths_provenance(pm: PathModel) -> dict[str, object]:
-    skel = pm.thumb.skeleton
-    return {
-        "fivelink_version": __version__,
-        "model": skel.name,
-        "model_file": skel.path,
-        "mp_axis_order": skel.mp_axis_order,
-        "cmc_type": skel.cmc_type,
-        "tendons": list(pm.names),
-        "tendon_files": [t.path for t in pm.tendons],
-    }
 
 
 def tendon_node_forces(pm: PathModel, problem: StressProblem, forces: np.ndarray, placements=None):
