@@ -215,17 +215,22 @@ def checked_inputs(
     settings: ForceSettings,
     *,
     allow_out_of_range: bool = False,
+    check_angles: bool = True,
 ) -> tuple[np.ndarray, float, bool]:
     """(angles [rad], load [N], whether ``q`` overrides the posture's angles) of a problem at
     ``posture``, each checked, in this order: a posture without a load, a load out of range,
-    a muscle of ``settings`` the model does not have, angles not finite or out of range."""
+    a muscle of ``settings`` the model does not have, angles not finite or out of range
+    (unless not ``check_angles``: the caller's kernel checks them by the same rule)."""
     if posture.load is None:
         raise InvalidValue(f"posture '{posture.name}' has no [load] table")
     load = check_load(load_n)
     ForceModel.of(pm, settings)  # names the model's muscles when settings name another
-    overridden = q is not None and not np.array_equal(np.asarray(q, dtype=float), posture.q)
-    angles = posture.q if q is None else np.asarray(q, dtype=float)
-    check_q(pm.thumb.skeleton, angles, allow_out_of_range=allow_out_of_range)
+    if q is None:
+        return posture.q, load, False
+    angles = np.asarray(q, dtype=float)
+    overridden = not np.array_equal(angles, posture.q)
+    if check_angles:
+        check_q(pm.thumb.skeleton, angles, allow_out_of_range=allow_out_of_range)
     return angles, load, overridden
 
 

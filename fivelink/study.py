@@ -298,10 +298,11 @@ def _on_kernel(paths, posture, sc: Scenario, load_n, q, allow_out_of_range) -> O
     the general path then builds, solves and diagnoses it (a load no forces balance, invalid
     geometry, a near-degenerate QP for the general backends)."""
     fs = sc.settings
-    q, load_n, overridden = checked_inputs(
-        paths, posture, q, load_n, fs, allow_out_of_range=allow_out_of_range
-    )
-    ans = _kernel_solver(paths, fs, posture.load).answer(q, load_n)
+    q, load_n, overridden = checked_inputs(paths, posture, q, load_n, fs, check_angles=False)
+    if q.shape != (len(paths.thumb.skeleton.joints),):
+        return None  # the general path says what is wrong with the angles
+    solver = _kernel_solver(paths, fs, posture.load, check_range=not allow_out_of_range)
+    ans = solver.answer(q, load_n)  # angles not finite or out of range: not SOLVED
     if ans is None or ans.status != SOLVED:
         return None
     v = ans.views
@@ -322,16 +323,20 @@ def _on_kernel(paths, posture, sc: Scenario, load_n, q, allow_out_of_range) -> O
     return Outcome(sc.label, posture.name, load_n, paths, solution, reactions)
 
 
-def _kernel_solver(paths: PathModel, settings: ForceSettings, load) -> PostureSolver:
-    """The batch kernel's solver of ``paths`` under ``settings`` and ``load``, made once
-    (the angles are checked before, so the kernel checks no range)."""
+def _kernel_solver(
+    paths: PathModel, settings: ForceSettings, load, *, check_range: bool
+) -> PostureSolver:
+    """The batch kernel's solver of ``paths`` under ``settings`` and ``load``, checking the
+    joint ranges or not (the rule of :func:`~fivelink.model.check_q`), made once."""
     cache = paths._kernel_solvers
-    key = (settings.key(), id(load))
+    key = (settings.key(), id(load), check_range)
     hit = cache.get(key)
     if hit is None or hit[0] is not load:  # the entry holds the load: its id is not reused
         if len(cache) >= 64:
             cache.clear()
-        solver = posture_solver(paths, load=load, settings=settings, allow_out_of_range=True)
+        solver = posture_solver(
+            paths, load=load, settings=settings, allow_out_of_range=not check_range
+        )
         hit = cache[key] = (load, solver)
     return hit[1]
 

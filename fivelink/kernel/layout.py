@@ -113,7 +113,10 @@ class Layout:
     def view(self, out: np.ndarray, name: str) -> np.ndarray:
         """One output of a flat output vector (or of a batch, rows = samples; a
         :class:`~fivelink.kernel.posture_map.PostureMap` reads its own vector)."""
-        out = getattr(out, "vector", out)
+        return self.block(getattr(out, "vector", out), name)
+
+    def block(self, out: np.ndarray, name: str) -> np.ndarray:
+        """:meth:`view` of a flat output vector or batch (an array)."""
         start, stop, shape = self._views[name]
         block = out[..., start:stop]
         if shape is None:

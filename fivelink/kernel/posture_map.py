@@ -94,7 +94,7 @@ class PostureMap:
         self.vector = vector
 
     def _get(self, name: str) -> np.ndarray:
-        return self.layout.view(self.vector, name)
+        return self.layout.block(self.vector, name)
 
     def __len__(self) -> int:
         return self.vector.shape[0] if self.vector.ndim == 2 else 1
