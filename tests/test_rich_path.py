@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import fivelink as fl
-from fivelink.exceptions import PathGeometryError
+from fivelink.exceptions import AngleOutOfRange, InvalidValue, PathGeometryError
+from fivelink.model import check_q
 from fivelink.problem import build_problem
 from fivelink.reactions import joint_reactions
 from fivelink.solvers import solve
@@ -136,3 +137,32 @@ def test_rich_path_from_threads(paths, task_postures):
     assert not errors
     for n in names:
         assert all(f == want[n] for f in got[n])
+
+
+def test_the_kernel_checks_angles_by_check_qs_rule(paths, task_postures, skeleton):
+    # the rich path leaves the angles to the kernel (RANGE_SLACK): the same verdicts and the
+    # same errors as fivelink.model.check_q
+    posture = task_postures["key-pinch"]
+    hi = skeleton.upper[0]
+    for delta, ok in ((0.5e-12, True), (3e-12, False)):
+        q = posture.q.copy()
+        q[0] = hi + delta
+        try:
+            check_q(skeleton, q)
+            want = None
+        except AngleOutOfRange as exc:
+            want = str(exc)
+        assert (want is None) == ok
+        if ok:
+            assert fl.run_posture(paths, posture, q=q, allow_out_of_range=False).ok
+        else:
+            with pytest.raises(AngleOutOfRange) as got:
+                fl.run_posture(paths, posture, q=q)
+            assert str(got.value) == want
+            assert fl.run_posture(paths, posture, q=q, allow_out_of_range=True).ok
+    q = posture.q.copy()
+    q[2] = np.nan
+    with pytest.raises(InvalidValue, match="mp_fe is nan"):
+        fl.run_posture(paths, posture, q=q)
+    with pytest.raises(InvalidValue, match="expected 5 joint angles"):
+        fl.run_posture(paths, posture, q=np.zeros(4))
