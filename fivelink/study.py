@@ -37,54 +37,97 @@ from .spec import PCSA_SETS, Posture, Skeleton, Tendon, Transfer
 # --------------------------------------------------------------------------- scenarios
 
 
-@dataclass(frozen=True)
+#: The force options a scenario takes as keywords (the fields of ForceSettings).
+_FORCE_OPTIONS = ("without", "pcsa_scale", "criterion", "sigma_max", "pcsa_set")
+
+
+@dataclass(frozen=True, init=False)
 class Scenario:
-    """A named set of edits of the intact model, and how its forces are found.
+    """A named set of edits of the intact model, and how its forces are found: a label, the
+    model edits (transfers, axes), the force settings and the tip's contact options.
+
+    Made as ``Scenario(label, without=..., pcsa_scale=..., criterion=..., sigma_max=...,
+    pcsa_set=..., transfers=..., axes=..., friction=..., passive=...)`` or with
+    ``settings=ForceSettings(...)`` in place of the five force options; the force options
+    are validated once, here, into ``settings`` (``dataclasses.replace(scenario,
+    without=...)`` edits them). The force options read back as attributes.
 
     Attributes:
         label: Column title ("intact", "low-median palsy", ...).
-        without: Paralysed muscles (no force).
-        pcsa_scale: Muscle -> kept fraction of its PCSA (a unit that lost a head: 0.5).
         transfers: Tendon transfers applied to the tendon set.
         axes: Hinge-axis perturbations, (joint, options of :func:`whatif.perturb_axis`).
-        criterion: Name in :data:`fivelink.criteria.CRITERIA`.
-        sigma_max: Optional maximum muscle stress [N/cm^2].
-        pcsa_set: The capacity set, one of ``PCSA_SETS``.
+        settings: How the forces are found (:class:`~fivelink.forces.ForceSettings`:
+            capacity set, criterion, stress cap, paralysed and weakened muscles); what
+            :func:`~fivelink.batch.solve_batch` and ``build_problem`` take.
         friction: Friction coefficient at the pad (0: the paper's frictionless load); above
             0 the optimizer also chooses the tangential part of the tip force inside the
             friction cone, the one of least squared stress.
         passive: Hinges whose passive structures may carry moment, up to the cited passive
             moment-angle relation's value (:mod:`fivelink.capacity.passive`; default none).
-        settings: The force settings of the fields above
-            (:class:`~fivelink.forces.ForceSettings`), validated once when the scenario is
-            made; what :func:`~fivelink.batch.solve_batch` and ``build_problem`` take.
     """
 
-    label: str = "intact"
-    without: tuple[str, ...] = ()
-    pcsa_scale: Mapping[str, float] = field(default_factory=dict)
-    transfers: tuple[Transfer, ...] = ()
-    axes: tuple[tuple[str, Mapping[str, object]], ...] = ()
-    criterion: str = DEFAULT_CRITERION
-    sigma_max: float | None = None
-    pcsa_set: str = PCSA_SETS[0]
-    friction: float = 0.0
-    passive: tuple[str, ...] = ()
-    settings: ForceSettings = field(init=False, repr=False, compare=False)
+    label: str
+    transfers: tuple[Transfer, ...]
+    axes: tuple[tuple[str, Mapping[str, object]], ...]
+    settings: ForceSettings
+    friction: float
+    passive: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        # the force settings, validated once: a scenario that cannot be solved is not made
-        object.__setattr__(
-            self,
-            "settings",
-            ForceSettings(
-                pcsa_set=self.pcsa_set,
-                criterion=self.criterion,
-                sigma_max=self.sigma_max,
-                without=self.without,
-                pcsa_scale=self.pcsa_scale,
-            ),
-        )
+    def __init__(
+        self,
+        label: str = "intact",
+        *,
+        transfers: Sequence[Transfer] = (),
+        axes: Sequence[tuple[str, Mapping[str, object]]] = (),
+        settings: ForceSettings | None = None,
+        friction: float = 0.0,
+        passive: Sequence[str] = (),
+        **force_options: Any,
+    ) -> None:
+        unknown = sorted(set(force_options) - set(_FORCE_OPTIONS))
+        if unknown:
+            raise TypeError(
+                f"Scenario() got an unexpected keyword argument '{unknown[0]}' (force options: "
+                f"{', '.join(_FORCE_OPTIONS)})"
+            )
+        if settings is None:
+            settings = ForceSettings(**force_options)
+        elif force_options:  # dataclasses.replace(scenario, without=...) and the like
+            settings = replace(settings, **force_options)
+        for name, value in (
+            ("label", label),
+            ("transfers", tuple(transfers)),
+            ("axes", tuple(axes)),
+            ("settings", settings),
+            ("friction", friction),
+            ("passive", tuple(passive)),
+        ):
+            object.__setattr__(self, name, value)
+
+    @property
+    def without(self) -> tuple[str, ...]:
+        """Paralysed muscles (no force): ``settings.without``."""
+        return self.settings.without
+
+    @property
+    def pcsa_scale(self) -> Mapping[str, float]:
+        """Muscle -> kept fraction of its PCSA: ``settings.pcsa_scale``."""
+        return self.settings.pcsa_scale
+
+    @property
+    def criterion(self) -> str:
+        """The criterion's name (``settings.crit`` is the object)."""
+        return self.settings.crit.name
+
+    @property
+    def sigma_max(self) -> float | None:
+        """Optional maximum muscle stress [N/cm^2]: ``settings.sigma_max``."""
+        return self.settings.sigma_max
+
+    @property
+    def pcsa_set(self) -> str:
+        """The capacity set: ``settings.pcsa_set``."""
+        return self.settings.pcsa_set
 
     def skeleton(self, skeleton: Skeleton) -> Skeleton:
         """The skeleton with this scenario's axis perturbations."""
@@ -154,12 +197,18 @@ def whatif_scenarios(
         label.append("without " + ",".join(without))
     label += [f"{joint} moved" for joint, _ in axes]
     scale = {m: v for m, v in scale.items() if m not in removed}
-    intact = replace(base, label="intact", without=(), pcsa_scale={}, transfers=(), axes=())
+    def impaired(removed_muscles, kept_fractions) -> ForceSettings:
+        return replace(base.settings, without=tuple(removed_muscles), pcsa_scale=kept_fractions)
+
+    intact = replace(base, label="intact", settings=impaired((), {}), transfers=(), axes=())
     out = [intact]
     if removed or scale or axes:
         out.append(
             replace(
-                intact, label="; ".join(label), without=removed, pcsa_scale=scale, axes=tuple(axes)
+                intact,
+                label="; ".join(label),
+                settings=impaired(removed, scale),
+                axes=tuple(axes),
             )
         )
     if transfers:
@@ -169,8 +218,7 @@ def whatif_scenarios(
                 intact,
                 label=("; ".join(label) + " + " if label else "")
                 + " + ".join(t.name for t in transfers),
-                without=tuple(m for m in removed if m not in donors),
-                pcsa_scale=scale,
+                settings=impaired((m for m in removed if m not in donors), scale),
                 axes=tuple(axes),
                 transfers=tuple(transfers),
             )

@@ -93,3 +93,23 @@ def test_a_repeated_transfer_is_the_same_error_everywhere(command, capsys):
     err = capsys.readouterr().err
     assert code == 1
     assert err.strip() == "fivelink: error: --transfer opponensplasty-fds4 is given twice"
+
+
+def test_a_scenario_is_a_label_model_edits_and_settings():
+    import dataclasses
+
+    names = [f.name for f in dataclasses.fields(Scenario)]
+    assert names == ["label", "transfers", "axes", "settings", "friction", "passive"]
+    sc = Scenario(label="x", without=["FPL"], pcsa_scale={"FPB": 0.5}, sigma_max=40.0)
+    assert (sc.without, dict(sc.pcsa_scale), sc.sigma_max) == (("FPL",), {"FPB": 0.5}, 40.0)
+    assert (sc.criterion, sc.pcsa_set) == ("squared-stress", "mobl")
+    same = Scenario(label="x", settings=ForceSettings(without=("FPL",), pcsa_scale={"FPB": 0.5},
+                                                      sigma_max=40.0))  # fmt: skip
+    assert same == sc
+    # replace edits the settings through the force options, validated again
+    moved = dataclasses.replace(sc, without=("APB",))
+    assert moved.settings.without == ("APB",) and moved.sigma_max == 40.0
+    with pytest.raises(InvalidValue, match="PCSA scale of FPB"):
+        dataclasses.replace(sc, pcsa_scale={"FPB": 2.0})
+    with pytest.raises(TypeError, match="unexpected keyword argument 'withot'"):
+        Scenario(withot=("FPL",))
