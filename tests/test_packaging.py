@@ -46,6 +46,7 @@ def test_wheel_contains_data_and_finds_it(tmp_path):
         "fivelink/data/paper.toml",
         "fivelink/data/moment_arms_literature.toml",
         "fivelink/_data/postures/alternatives/wide-grasp-45deg.toml",
+        "fivelink/py.typed",  # PEP 561: the package's annotations are for its users' checkers
     ):
         assert f in names, f
     target = tmp_path / "site"
