@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .blocks import BLOCK_KINDS, STRAIGHT
 from .exceptions import InvalidValue, UnknownName
 from .io.transfers import recipient_tail
 from .model import axis_rotation
@@ -24,11 +25,12 @@ def transferred_tendon(transfer: Transfer, tendons: Sequence[Tendon]) -> Tendon:
     """The new muscle-tendon unit: donor points, then the recipient's path from ``join_at``."""
     rec = next(t for t in tendons if t.name == transfer.recipient)
     tail = recipient_tail(rec, transfer.join_at, transfer.path)
-    lead = Block(kind="A", points=(*(p.name for p in transfer.points), transfer.join_at))
+    lead = Block(kind=STRAIGHT, points=(*(p.name for p in transfer.points), transfer.join_at))
     blocks = (lead, *tail) if len(lead.points) > 1 else tuple(tail)
-    # merge two leading A blocks into one straight polyline
-    if len(blocks) > 1 and blocks[0].kind == "A" and blocks[1].kind == "A":
-        blocks = (Block("A", blocks[0].points + blocks[1].points[1:]), *blocks[2:])
+    # the two leading blocks as one where their kind merges them (two A: one polyline)
+    joined = BLOCK_KINDS[blocks[0].kind].join(blocks[0], blocks[1]) if len(blocks) > 1 else None
+    if joined is not None:
+        blocks = (joined, *blocks[2:])
     used = {n for b in blocks for n in (*b.points, b.before, b.after) if n}
     points = tuple(transfer.points) + tuple(p for p in rec.points if p.name in used)
     return Tendon(

@@ -13,8 +13,10 @@ Units: any consistent length unit (fivelink passes metres).
 
 Each kind is one module of this package that registers itself (:mod:`.registry`) with all
 its rules: its fields and point count (read by :mod:`fivelink.io.tendons`, checked by
-:mod:`fivelink.spec`), its length, its drawing (:mod:`fivelink.view`). Adding a kind is a new
-module, imported below, and its tests.
+:mod:`fivelink.spec`), its length, its drawing (:mod:`fivelink.view`), how the OpenSim and
+MuJoCo exports hold it (:mod:`fivelink.export`) and how a tendon transfer re-routes it
+(:mod:`fivelink.io.transfers`, :mod:`fivelink.whatif`). Adding a kind is a new module,
+imported below, and its tests.
 """
 
 from __future__ import annotations
@@ -25,16 +27,25 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .registry import BLOCK_KINDS, BlockKind, register
+from .registry import (
+    BLOCK_KINDS,
+    BlockKind,
+    Cylinder,
+    LeptonForms,
+    MujocoPath,
+    Sphere,
+    WrapOut,
+    register,
+)
 
 # The kinds register on import, in this order: the tendon files' alphabet, as every choice
 # list shows it. A new kind is one more module here.
 # isort: off
-from .a import length_a
+from .a import STRAIGHT, length_a
 from .b import length_b, sample_b
 from .e import E_LENGTH_RATIO, E_RADIUS_RATIO, length_e, sample_e
 from .f import F_MAX_TANGENT_ANGLE, length_f, sample_f
-from .w import W_MAX_WRAP, length_w, sample_w, wrap_angle
+from .w import W_MAX_WRAP, length_w, reference_cylinder, sample_w, wrap_angle
 from .s import length_s, sample_s, wrap_angle_sphere
 
 # isort: on
@@ -114,15 +125,22 @@ __all__ = [
     "E_LENGTH_RATIO",
     "E_RADIUS_RATIO",
     "F_MAX_TANGENT_ANGLE",
+    "STRAIGHT",
     "W_MAX_WRAP",
     "BlockKind",
+    "Cylinder",
+    "LeptonForms",
+    "MujocoPath",
+    "Sphere",
     "TendonNode",
+    "WrapOut",
     "length_a",
     "length_b",
     "length_e",
     "length_f",
     "length_s",
     "length_w",
+    "reference_cylinder",
     "register",
     "sample_b",
     "sample_e",

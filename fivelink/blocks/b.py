@@ -1,4 +1,8 @@
-"""Block B: Landsmeer's third model over a hinge."""
+"""Block B: Landsmeer's third model over a hinge.
+
+Exports: its arc changes shape with the joint angle, so neither format holds it exactly (no
+``geometry_path``, ``lepton`` or ``mujoco`` form): OpenSim's FunctionBasedPath takes a
+polynomial fitted to its lengths and moment arms, MuJoCo weighted straight strands."""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""Block E: an extensor tendon's dorsal travel over a joint on a circular arc."""
+"""Block E: an extensor tendon's dorsal travel over a joint on a circular arc.
+
+Exports: a FunctionBasedPath writes its own length function out in Lepton (exact); MuJoCo
+holds it exactly as its chord on a branch of its own behind a pulley of divisor
+1 / :data:`E_LENGTH_RATIO` (a branch's length counts divided by its divisor)."""
 
 from __future__ import annotations
 
@@ -58,6 +62,10 @@ def _sample(b, at, dof_names, axis_points, axis_directions) -> np.ndarray:
     return sample_e(at(b.points[0]), at(b.points[1]), axis_points[j])
 
 
+def _mujoco(t, b, out) -> None:
+    out.branch([out.site(b.points[0]), out.site(b.points[-1])], divisor=1.0 / E_LENGTH_RATIO)
+
+
 register(
     BlockKind(
         "E",
@@ -66,5 +74,7 @@ register(
         _sample,
         needs_joint=True,
         invalid="a zero-length chord",
+        lepton=lambda t, k, forms, prefix: forms.closed_form(t, k, prefix),
+        mujoco=_mujoco,
     )
 )

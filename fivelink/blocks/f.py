@@ -1,4 +1,7 @@
-"""Block F: a fourth-order polynomial arc, C1 with its neighbours."""
+"""Block F: a fourth-order polynomial arc, C1 with its neighbours.
+
+Exports: as block B, fitted in both formats (a polynomial for OpenSim's FunctionBasedPath,
+weighted straight strands for MuJoCo): its shape changes with the joint angles."""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""Block S: a tendon over a wrapping sphere (a free obstacle)."""
+"""Block S: a tendon over a wrapping sphere (a free obstacle).
+
+Exports: the sphere is OpenSim's WrapSphere on the block's segment of a GeometryPath and
+MuJoCo's sphere geom, both exact; a FunctionBasedPath takes a polynomial fitted to its
+lengths and moment arms (no Lepton form)."""
 
 from __future__ import annotations
 
@@ -13,7 +17,7 @@ else:
     from .._lazy import casadi as ca
 
 from ._geometry import _norm, _np_unit
-from .registry import BlockKind, register
+from .registry import BlockKind, Sphere, register
 
 
 def length_s(p0: ca.SX, p1: ca.SX, c: ca.SX, radius: ca.SX | float) -> tuple[ca.SX, ca.SX]:
@@ -92,6 +96,16 @@ def _check(b, bodies, fail) -> None:
         raise fail("block S needs 'centre': the control point at the sphere's centre")
 
 
+def _wrap(t, b, out):
+    assert b.centre is not None and b.radius is not None
+    c = t.point(b.centre)
+    return out.sphere(Sphere(c.body, c.position, b.radius))
+
+
+def _mujoco(t, b, out) -> None:
+    out.branch([out.site(b.points[0]), _wrap(t, b, out), out.site(b.points[-1])])
+
+
 register(
     BlockKind(
         "S",
@@ -102,5 +116,8 @@ register(
         read_fields=_read,
         check_fields=_check,
         invalid="a point inside the sphere or the centre on the tendon's line",
+        wrap=_wrap,
+        geometry_path=True,
+        mujoco=_mujoco,
     )
 )

@@ -1,4 +1,9 @@
-"""Block W: a tendon held on one side of a wrapping cylinder fixed in a bone."""
+"""Block W: a tendon held on one side of a wrapping cylinder fixed in a bone.
+
+Exports: the cylinder (:func:`reference_cylinder`) is OpenSim's WrapCylinder (quadrant toward
+the wrapped side) on the block's segment of a GeometryPath and MuJoCo's cylinder geom with a
+side site, both exact; a FunctionBasedPath writes the cylinder's closed form in Lepton
+(exact when the block's points sit on at most two bodies one hinge apart, else fitted)."""
 
 from __future__ import annotations
 
@@ -13,7 +18,7 @@ else:
     from .._lazy import casadi as ca
 
 from ._geometry import _norm, _np_unit, _unit
-from .registry import BlockKind, register
+from .registry import BlockKind, Cylinder, register
 
 #: Block W: a tendon turned this far or further around its cylinder has no valid geometry [rad]
 #: (no thumb pulley turns a tendon by this much; it also keeps the wrap clear of the
@@ -146,6 +151,43 @@ def _check(b, bodies, fail) -> None:
         )
 
 
+def reference_cylinder(t, b) -> Cylinder:
+    """Block ``b``'s cylinder at the reference posture: on its axis points' body, the axis
+    from the first to the second axis point, the wrapped side half way along the right-handed
+    turn about the axis from the block's first point to its second."""
+    assert b.axis is not None and b.radius is not None  # spec.check_tendon
+    c0, c1 = (t.point(n) for n in b.axis)
+    u = c1.position - c0.position
+    half = 0.5 * float(np.linalg.norm(u))
+    u = u / (2 * half)
+    mid = 0.5 * (c0.position + c1.position)
+
+    def normal(p):
+        v = t.point(p).position - mid
+        return v - v.dot(u) * u
+
+    a, e = normal(b.points[0]), normal(b.points[1])
+    phi = math.atan2(float(np.cross(a, e).dot(u)), float(a.dot(e))) % (2 * math.pi)
+    x = a / np.linalg.norm(a)
+    side = math.cos(phi / 2) * x + math.sin(phi / 2) * np.cross(u, x)
+    reach = max(abs(float((t.point(n).position - mid) @ u)) for n in b.points)
+    return Cylinder(c0.body, mid, u, half, side, b.radius, reach)
+
+
+def _wrap(t, b, out):
+    return out.cylinder(reference_cylinder(t, b))
+
+
+def _lepton(t, k, forms, prefix):
+    b = t.blocks[k]
+    assert b.axis is not None and b.radius is not None
+    return forms.cylinder(t, (b.points[0], b.points[1], b.axis[0], b.axis[1]), b.radius, prefix)
+
+
+def _mujoco(t, b, out) -> None:
+    out.branch([out.site(b.points[0]), _wrap(t, b, out), out.site(b.points[-1])])
+
+
 register(
     BlockKind(
         "W",
@@ -156,5 +198,9 @@ register(
         read_fields=_read,
         check_fields=_check,
         invalid="a point inside the cylinder or a wrap of 150 deg or more",
+        wrap=_wrap,
+        geometry_path=True,
+        lepton=_lepton,
+        mujoco=_mujoco,
     )
 )

@@ -5,20 +5,21 @@ A muscle's length is the sum of its blocks' lengths, and each block depends only
 of the bodies its nodes sit on relative to the most proximal of them: its points are placed
 in that body's frame by the rotations about the hinges in between (every body frame is the
 trapezium frame at the reference posture, so the rotations are about the skeleton's reference
-axes, :func:`relative_point`). Per block:
+axes, :func:`relative_point`). Each block kind says which form it takes
+(:attr:`fivelink.blocks.BlockKind.lepton`, from the forms :class:`Forms` offers):
 
-* **A** (straight) and **E** (1.0265 x chord): fivelink's own block functions
+* ``closed_form`` (A straight, E 1.0265 x chord): fivelink's own block function
   (:mod:`fivelink.blocks`) evaluated on CasADi symbols and written out as a Lepton expression
-  (:func:`casadi_to_lepton`): exact.
-* **W** (cylinder) whose nodes sit on at most two bodies one hinge apart: the points' offsets
-  are then trigonometric polynomials of that hinge's angle (linear or quadratic in its cosine
-  and sine), identified exactly by least squares on samples (:func:`trig_poly`), and the
-  cylinder's closed form (tangent lines, helical arc; straight when the line clears it) is
-  written over them (:func:`w_expression`): exact, and small. (Written out by
-  :func:`casadi_to_lepton` the same block is a 10^4-node tree that OpenSim takes minutes to
-  differentiate: Lepton copies every shared subexpression.)
-* **B** (Landsmeer III) and **F** (quartic arc), whose shape changes with the joint angles:
-  a polynomial of the hinges they cross fitted to the block's own lengths and moment arms
+  (:func:`casadi_to_lepton`): exact, unless its tree exceeds :data:`MAX_TREE`.
+* ``cylinder`` (W), when the block's nodes sit on at most two bodies one hinge apart: the
+  points' offsets are then trigonometric polynomials of that hinge's angle (linear or
+  quadratic in its cosine and sine), identified exactly by least squares on samples
+  (:func:`trig_poly`), and the cylinder's closed form (tangent lines, helical arc; straight
+  when the line clears it) is written over them (:func:`cylinder_expression`): exact, and
+  small. (Written out by :func:`casadi_to_lepton` the same block is a 10^4-node tree that
+  OpenSim takes minutes to differentiate: Lepton copies every shared subexpression.)
+* none (B Landsmeer III and F quartic arc, whose shape changes with the joint angles; S): a
+  polynomial of the hinges they cross fitted to the block's own lengths and moment arms
   (:func:`fivelink.export.polyfit.fit_length`); no closed form small enough exists for them.
 
 Lepton has no ``atan2`` and no ``select``: an angle in [0, 2 pi) is
@@ -39,8 +40,9 @@ if TYPE_CHECKING:
 else:
     from .._lazy import casadi as ca
 
+from ..blocks import BLOCK_KINDS
 from ..model import ThumbModel
-from ..spec import JOINT_NAMES, Block, Tendon
+from ..spec import JOINT_NAMES, Tendon
 
 #: Largest unfolded tree (nodes) written by :func:`casadi_to_lepton`; larger blocks are fitted.
 MAX_TREE = 2000
@@ -202,16 +204,15 @@ def _trig_text(c: np.ndarray, names: tuple[str, ...]) -> str:
     return "(" + "+".join(terms) + ")"
 
 
-def w_expression(
-    thumb: ThumbModel, t: Tendon, k: int, prefix: str
+def cylinder_expression(
+    thumb: ThumbModel, t: Tendon, names: tuple[str, str, str, str], radius: float, prefix: str
 ) -> tuple[str, list[str]] | None:
-    """Block ``k`` (a W block) of ``t`` as a Lepton name and definitions, when its nodes sit
-    on at most two bodies one hinge apart (else None: see the module doc)."""
+    """The length of ``t`` from its point ``names[0]`` to ``names[1]`` held on one side of a
+    cylinder of ``radius`` [m] whose axis runs from its point ``names[2]`` to ``names[3]``
+    (:func:`fivelink.blocks.length_w`) as a Lepton name and definitions, when the four points
+    sit on at most two bodies one hinge apart (else None: see the module doc)."""
     from ..model import axis_rotation
 
-    b = t.blocks[k]
-    assert b.kind == "W" and b.axis is not None and b.radius is not None
-    names = [b.points[0], b.points[1], b.axis[0], b.axis[1]]
     pts = [t.point(n) for n in names]
     bodies = sorted({p.body for p in pts}, key=thumb.body_index)
     if len(bodies) > 2:
@@ -237,7 +238,7 @@ def w_expression(
 
     c0, c1 = (np.asarray(p.position, float) for p in pts[2:])
     u = (c1 - c0) / np.linalg.norm(c1 - c0)
-    r = float(b.radius)
+    r = float(radius)
 
     def parts(q):
         a, bb = place(pts[0], q) - c0, place(pts[1], q) - c0
@@ -303,20 +304,38 @@ def polynomial_text(coordinates: tuple[int, ...], order: int, coefficients: np.n
     return "(" + ("+".join(terms) or "0") + ")"
 
 
+class Forms:
+    """The Lepton forms of a thumb model's blocks
+    (:class:`fivelink.blocks.LeptonForms`), for the block kinds to choose from."""
+
+    def __init__(self, thumb: ThumbModel):
+        self.thumb = thumb
+
+    def closed_form(self, t: Tendon, k: int, prefix: str) -> tuple[str, list[str]] | None:
+        """Block ``k``'s own length function written out (:func:`casadi_to_lepton`), or None
+        when its tree exceeds :data:`MAX_TREE`."""
+        q = ca.SX.sym("q", 5)
+        f = ca.Function(
+            "L", [q], [block_length_sx(self.thumb, t, k, q)], {"live_variables": False}
+        )
+        if tree_size(f) > MAX_TREE:
+            return None
+        return casadi_to_lepton(f, list(JOINT_NAMES), prefix)
+
+    def cylinder(
+        self, t: Tendon, names: tuple[str, str, str, str], radius: float, prefix: str
+    ) -> tuple[str, list[str]] | None:
+        """:func:`cylinder_expression`."""
+        return cylinder_expression(self.thumb, t, names, radius, prefix)
+
+
 def exact_block(thumb: ThumbModel, t: Tendon, k: int, prefix: str) -> tuple[str, list[str]] | None:
-    """Block ``k`` as an exact Lepton expression (name, definitions), or None when it has
-    none small enough (B, F; a W across more than one hinge; an A or E block whose tree
-    exceeds :data:`MAX_TREE`)."""
-    b: Block = t.blocks[k]
-    if b.kind == "W":
-        return w_expression(thumb, t, k, prefix)
-    if b.kind not in "AE":
-        return None
-    q = ca.SX.sym("q", 5)
-    f = ca.Function("L", [q], [block_length_sx(thumb, t, k, q)], {"live_variables": False})
-    if tree_size(f) > MAX_TREE:
-        return None
-    return casadi_to_lepton(f, list(JOINT_NAMES), prefix)
+    """Block ``k`` as an exact Lepton expression (name, definitions): its kind's form
+    (:attr:`fivelink.blocks.BlockKind.lepton`), or None when it has none small enough (the
+    kind has no form; a W across more than one hinge; an A or E block whose tree exceeds
+    :data:`MAX_TREE`)."""
+    form = BLOCK_KINDS[t.blocks[k].kind].lepton
+    return None if form is None else form(t, k, Forms(thumb), prefix)
 
 
 def length_expression(

@@ -23,8 +23,9 @@ The model:
   ranges (:data:`N_RANGE` samples and the range's corners) and the operating range
   :data:`MUSCLE_RANGE` (no passive force inside the joint ranges).
 
-How fivelink's blocks become MuJoCo path elements (measured by ``tests/test_mujoco.py`` and
-``benchmarks/bench_mujoco.py``):
+How fivelink's blocks become MuJoCo path elements (each kind's own rule,
+:attr:`fivelink.blocks.BlockKind.mujoco`, written through :class:`_Spatial`; measured by
+``tests/test_mujoco.py`` and ``benchmarks/bench_mujoco.py``):
 
 * **A** (straight): sites. Exact.
 * **W** (cylinder held on one side): a ``cylinder`` geom on the axis points' body, along the
@@ -36,8 +37,8 @@ How fivelink's blocks become MuJoCo path elements (measured by ``tests/test_mujo
   divisor 1 / :data:`~fivelink.blocks.E_LENGTH_RATIO`: MuJoCo sums branch length / divisor,
   so the tendon's length and moment arms are fivelink's exactly. (A tendon made of E blocks
   only has no divisor-1 branch to start with and is refused.)
-* **B** (Landsmeer III) and **F** (quartic arc): no rigid MuJoCo element follows an arc whose
-  shape changes with the joint angle. Each is a weighted sum of straight strands from its
+* **B** (Landsmeer III) and **F** (quartic arc), and any kind without a MuJoCo form: no rigid
+  MuJoCo element follows an arc whose shape changes with the joint angle. Each is a weighted sum of straight strands from its
   start bone to its end bone (:mod:`.strands`: fitted to fivelink's moment arms over the
   crossed hinges' ranges, cached), each strand a branch behind a pulley of divisor
   1 / its weight: approximate, to the fit's error (the report, the model's comment and
@@ -49,7 +50,6 @@ How fivelink's blocks become MuJoCo path elements (measured by ``tests/test_mujo
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -58,19 +58,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..blocks import E_LENGTH_RATIO
+from ..blocks import BLOCK_KINDS, Cylinder, Sphere
 from ..exceptions import InvalidValue
 from ..paths import PathModel
-from ..spec import PCSA_SETS, Block, Tendon
+from ..spec import PCSA_SETS, Tendon
 from ..units import CM2
 from ..version import __version__
-from .osim import BONE_MASS_KG, INERTIA_PER_KG, LINK_MASS_KG
+from .osim import BONE_MASS_KG, INERTIA_PER_KG, LINK_MASS_KG, kind_words
 from .strands import ARM_TOL_MM, N_TEST, StrandFit, fit_block
 from .xml import sub, vec
 
-#: Blocks MuJoCo holds exactly, and those written as straight segments.
-EXACT_BLOCKS = ("A", "E", "S", "W")
-APPROXIMATE_BLOCKS = ("B", "F")
 #: Samples of the joint ranges for the muscles' length ranges (and the 32 corners).
 N_RANGE = 4000
 #: The muscles' operating range in MuJoCo's normalised length (the ``range`` attribute): the
@@ -119,7 +116,8 @@ class MjcfExport:
         return max((f.arm_max_mm for f in self.fits.get(muscle, {}).values()), default=0.0)
 
     def report(self) -> str:
-        lines = ["exact paths (A, E, S, W blocks): " + ", ".join(self.exact)]
+        held = ", ".join(sorted(k for k, v in BLOCK_KINDS.items() if v.mujoco is not None))
+        lines = [f"exact paths ({held} blocks): " + ", ".join(self.exact)]
         for m, fits in self.fits.items():
             for k, f in fits.items():
                 lines.append(
@@ -152,53 +150,78 @@ def _site(t: Tendon, point: str) -> str:
     return f"{t.name}_{point}"
 
 
-def _wrap_geom(t: Tendon, b: Block, name: str, bodies: dict[str, ET.Element]) -> str | None:
-    """Add the wrapping geom of a W or S block (and a W block's side site); the side site's
-    name or None."""
-    assert b.radius is not None  # io and check_tendon require it
-    if b.kind == "S":
-        assert b.centre is not None
-        c = t.point(b.centre)
+class _Spatial:
+    """The branches of one spatial tendon being written (:class:`fivelink.blocks.MujocoPath`):
+    each block kind adds its items (sites, wrapping geoms made in their bodies) to them."""
+
+    def __init__(self, t: Tendon, bodies: dict[str, ET.Element]):
+        self.t, self.bodies, self.k = t, bodies, 0
+        self.branches: list[
+            tuple[float, list[tuple[str, ...]], bool]
+        ] = []  # divisor, items, joinable
+
+    def site(self, point: str) -> tuple[str, ...]:
+        """The site of the tendon's control point ``point``."""
+        return ("site", point)
+
+    def branch(self, items, divisor: float = 1.0, joinable: bool = True) -> None:
+        """Path items in order, continuing the previous branch of the same divisor."""
+        branches = self.branches
+        if joinable and branches and branches[-1][2] and branches[-1][0] == divisor:
+            prev = branches[-1][1]
+            prev.extend(items[1:] if prev[-1] == items[0] else items)
+        else:
+            branches.append((divisor, list(items), joinable))
+
+    def cylinder(self, c: Cylinder) -> tuple[str, ...]:
+        """A cylinder geom along the axis between the axis points, with a side site on the
+        wrapped side :data:`SIDE_SITE_RADII` radii from the axis."""
+        name = f"{self.t.name}_wrap{self.k}"
+        body = self.bodies[c.body]
         sub(
-            bodies[c.body],
+            body,
+            "geom",
+            name=name,
+            type="cylinder",
+            size=vec((c.radius, c.half_length)),
+            pos=vec(c.centre),
+            zaxis=vec(c.axis),
+            rgba=WRAP_RGBA,
+        )
+        sub(
+            body,
+            "site",
+            name=f"{name}_side",
+            pos=vec(c.centre + SIDE_SITE_RADII * c.radius * c.side),
+        )
+        return ("geom", name, f"{name}_side")
+
+    def sphere(self, s: Sphere) -> tuple[str, ...]:
+        """A sphere geom (no side site: a free obstacle)."""
+        name = f"{self.t.name}_wrap{self.k}"
+        sub(
+            self.bodies[s.body],
             "geom",
             name=name,
             type="sphere",
-            size=repr(b.radius),
-            pos=vec(c.position),
+            size=repr(s.radius),
+            pos=vec(s.centre),
             rgba=WRAP_RGBA,
         )
-        return None
-    assert b.axis is not None
-    c0, c1 = (t.point(n) for n in b.axis)
-    u = c1.position - c0.position
-    half = 0.5 * float(np.linalg.norm(u))
-    u = u / (2 * half)
-    mid = 0.5 * (c0.position + c1.position)
+        return ("geom", name, "")
 
-    def normal(p):
-        v = t.point(p).position - mid
-        return v - v.dot(u) * u
-
-    a, e = normal(b.points[0]), normal(b.points[1])
-    # the wrapped side: half way along the right-handed turn about u from p0 to p1
-    phi = math.atan2(float(np.cross(a, e).dot(u)), float(a.dot(e))) % (2 * math.pi)
-    x = a / np.linalg.norm(a)
-    y = np.cross(u, x)
-    side = mid + SIDE_SITE_RADII * b.radius * (math.cos(phi / 2) * x + math.sin(phi / 2) * y)
-    body = bodies[c0.body]
-    sub(
-        body,
-        "geom",
-        name=name,
-        type="cylinder",
-        size=vec((b.radius, half)),
-        pos=vec(mid),
-        zaxis=vec(u),
-        rgba=WRAP_RGBA,
-    )
-    sub(body, "site", name=f"{name}_side", pos=vec(side))
-    return f"{name}_side"
+    def strands(self, fit: StrandFit) -> None:
+        """Block ``k``'s weighted strands, each a branch behind a pulley of divisor 1 / its
+        weight, their sites in the fit's start and end bodies."""
+        t, k = self.t, self.k
+        for j, (a, e, w) in enumerate(zip(fit.starts, fit.ends, fit.weights, strict=True)):
+            if w <= 0.0:
+                continue
+            names = (f"{t.name}_block{k}_strand{j}_start", f"{t.name}_block{k}_strand{j}_end")
+            sub(self.bodies[fit.start_body], "site", name=names[0], pos=vec(a), group="4")
+            sub(self.bodies[fit.end_body], "site", name=names[1], pos=vec(e), group="4")
+            self.branch([("named", names[0]), ("named", names[1])], 1.0 / float(w), joinable=False)
+        self.branches.append((1.0, [], False))  # the path resumes at the block's end point
 
 
 def _spatial(
@@ -208,38 +231,18 @@ def _spatial(
     fits: dict[int, StrandFit],
 ) -> None:
     """The spatial tendon of ``t``: branches of divisor 1 first (sites and wrapping geoms),
-    then each E block's chord behind a pulley of divisor 1 / E_LENGTH_RATIO and each strand
-    of a B or F block behind a pulley of divisor 1 / its weight."""
-    branches: list[tuple[float, list[tuple[str, ...]], bool]] = []  # divisor, items, joinable
-
-    def add(div: float, items: list[tuple[str, ...]], joinable: bool = True) -> None:
-        if joinable and branches and branches[-1][2] and branches[-1][0] == div:
-            prev = branches[-1][1]
-            prev.extend(items[1:] if prev[-1] == items[0] else items)
-        else:
-            branches.append((div, list(items), joinable))
-
+    then the branches behind pulleys (an E block's chord behind a pulley of divisor
+    1 / E_LENGTH_RATIO, each strand of a fitted block behind a pulley of divisor
+    1 / its weight)."""
+    out = _Spatial(t, bodies)
     for k, b in enumerate(t.blocks):
-        p0, p1 = ("site", b.points[0]), ("site", b.points[-1])
-        if b.kind == "E":
-            add(1.0 / E_LENGTH_RATIO, [p0, p1])
-        elif b.kind in "WS":
-            gname = f"{t.name}_wrap{k}"
-            side = _wrap_geom(t, b, gname, bodies)
-            add(1.0, [p0, ("geom", gname, side or ""), p1])
-        elif b.kind in APPROXIMATE_BLOCKS:
-            fit = fits[k]
-            for j, (a, e, w) in enumerate(zip(fit.starts, fit.ends, fit.weights, strict=True)):
-                if w <= 0.0:
-                    continue
-                names = (f"{t.name}_block{k}_strand{j}_start", f"{t.name}_block{k}_strand{j}_end")
-                sub(bodies[fit.start_body], "site", name=names[0], pos=vec(a), group="4")
-                sub(bodies[fit.end_body], "site", name=names[1], pos=vec(e), group="4")
-                add(1.0 / float(w), [("named", names[0]), ("named", names[1])], joinable=False)
-            branches.append((1.0, [], False))  # the path resumes at the block's end point
+        out.k = k
+        form = BLOCK_KINDS[b.kind].mujoco
+        if form is None:
+            out.strands(fits[k])
         else:
-            add(1.0, [("site", p) for p in b.points])
-    branches = [br for br in branches if br[1]]
+            form(t, b, out)
+    branches = [br for br in out.branches if br[1]]
     if all(div != 1.0 for div, _, _ in branches):
         raise InvalidValue(
             f"export mjcf: tendon '{t.name}' has no straight or wrapped part; MuJoCo's first "
@@ -276,7 +279,11 @@ def export_mjcf(pm: PathModel, *, capacity: str = PCSA_SETS[0], seed: int = 0) -
     by_name = {t.name: t for t in pm.tendons}
     missing_capacity(cs.name, pm.tendons)
     fits = {
-        t.name: {k: fit_block(pm.thumb, t, k) for k, b in enumerate(t.blocks) if b.kind in "BF"}
+        t.name: {
+            k: fit_block(pm.thumb, t, k)
+            for k, b in enumerate(t.blocks)
+            if BLOCK_KINDS[b.kind].mujoco is None
+        }
         for t in pm.tendons
     }
     fits = {m: f for m, f in fits.items() if f}
@@ -293,7 +300,8 @@ def export_mjcf(pm: PathModel, *, capacity: str = PCSA_SETS[0], seed: int = 0) -
         ET.Comment(
             f" Exported by fivelink {__version__} from model '{skel.name}' and tendons "
             f"{', '.join(by_name)}. Lengths in m, angles in rad, forces in N. Paths exact "
-            "except B and F blocks (weighted strands fitted to fivelink's moment arms: "
+            f"except {kind_words(tuple(k for k, v in BLOCK_KINDS.items() if v.mujoco is None))} "
+            "blocks (weighted strands fitted to fivelink's moment arms: "
             + "; ".join(
                 f"{m} block {k} worst {f.arm_max_mm:.4f} mm"
                 for m, fs in fits.items()
@@ -365,7 +373,9 @@ def export_mjcf(pm: PathModel, *, capacity: str = PCSA_SETS[0], seed: int = 0) -
             range=vec(MUSCLE_RANGE),
         )
     ET.indent(root, space="  ")
-    exact = tuple(t.name for t in pm.tendons if all(b.kind in EXACT_BLOCKS for b in t.blocks))
+    exact = tuple(
+        t.name for t in pm.tendons if all(BLOCK_KINDS[b.kind].mujoco is not None for b in t.blocks)
+    )
     approx = tuple(n for n in by_name if n not in exact)
     return MjcfExport(
         ET.tostring(root, encoding="unicode") + "\n", exact, approx, cs.name, f_max, ranges, fits

@@ -22,20 +22,21 @@ The model:
   optimal force = the same maximal force. Either way OpenSim's static optimization criterion
   (sum of squared activations, with ideal force generators) is fivelink's sum of squared
   stress divided by a constant.
-* Paths (``paths``, :data:`PATH_MODES`). A muscle made of blocks OpenSim holds exactly
-  (:data:`GEOMETRY_BLOCKS`: A straight segments, W cylinders, S spheres) is a ``GeometryPath``
-  through its control points, each W block a ``WrapCylinder`` on the bone of its axis points
-  (the axis and radius, quadrant +x toward the middle of the wrap: fivelink's tendon turns
-  about the axis in the right-hand sense, straight when the line clears the cylinder), each S
-  block a ``WrapSphere``, each applying only to its own segment. A muscle with B, E or F blocks
-  is, by default (``function``), a ``FunctionBasedPath`` whose length is an
-  ``ExpressionBasedFunction`` of the coordinates it crosses: the sum of its blocks, A, E and W
-  blocks in closed form (exact), B and F blocks as polynomials of the hinges they cross fitted
-  to fivelink's block lengths and moment arms (:mod:`.lepton`; errors printed and in the
-  model's ``credits``); OpenSim applies its tension as joint torques, so its JointReaction
-  omits that muscle's compression. ``points``: a ``GeometryPath`` for every muscle, B, E and F
-  blocks as straight segments through their control points (compression included, moment
-  arms approximate).
+* Paths (``paths``, :data:`PATH_MODES`). How each block kind is held is its own rule
+  (:class:`fivelink.blocks.BlockKind`: ``geometry_path``, ``wrap``, ``lepton``). A muscle made
+  of blocks a ``GeometryPath`` holds exactly (A straight segments, W cylinders, S spheres) is
+  a ``GeometryPath`` through its control points, each wrapping surface a wrap object on its
+  bone applying only to its own segment: a W block's ``WrapCylinder`` (the axis and radius,
+  quadrant +x toward the middle of the wrap: fivelink's tendon turns about the axis in the
+  right-hand sense, straight when the line clears the cylinder), an S block's
+  ``WrapSphere``. A muscle with other blocks (B, E, F) is, by default (``function``), a
+  ``FunctionBasedPath`` whose length is an ``ExpressionBasedFunction`` of the coordinates it
+  crosses: the sum of its blocks, those with a Lepton form (A, E, W) in closed form (exact),
+  the others (B, F) as polynomials of the hinges they cross fitted to fivelink's block
+  lengths and moment arms (:mod:`.lepton`; errors printed and in the model's ``credits``);
+  OpenSim applies its tension as joint torques, so its JointReaction omits that muscle's
+  compression. ``points``: a ``GeometryPath`` for every muscle, B, E and F blocks as straight
+  segments through their control points (compression included, moment arms approximate).
 * One reserve ``CoordinateActuator`` per coordinate, optimal force :data:`RESERVE_NM` N·m: so
   weak that static optimization leaves them near zero (the cross-check checks this).
 """
@@ -50,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import write_files
+from ..blocks import BLOCK_KINDS, Cylinder, Sphere
 from ..exceptions import InvalidValue
 from ..paths import PathModel, moment_arms_batch
 from ..spec import JOINT_NAMES, PCSA_SETS, Skeleton, Tendon
@@ -95,6 +97,7 @@ class OsimExport:
     capacity: str = PCSA_SETS[0]
     muscles: dict[str, MuscleParameters] = field(default_factory=dict)
     f_max_n: dict[str, float] = field(default_factory=dict)
+    closed_form: tuple[str, ...] = ()  # the model's block kinds with a Lepton form
 
     def files(self, path) -> dict[Path, bytes]:
         """The model at ``path`` and its bone meshes beside it (the relative paths the model
@@ -124,7 +127,7 @@ class OsimExport:
             )
         if self.function_muscles:
             lines.append(
-                "function-based paths (A, E, W blocks in closed form): "
+                f"function-based paths ({', '.join(self.closed_form)} blocks in closed form): "
                 + ", ".join(self.function_muscles)
                 + "; OpenSim applies their tension as joint torques, so its JointReaction "
                 "omits their joint compression (export with --paths points for reactions)"
@@ -186,18 +189,35 @@ def _crossed(arms: np.ndarray, i: int) -> tuple[int, ...]:
 
 def block_groups(pm: PathModel, t: Tendon) -> list[frozenset[int]]:
     """Per block, the hinges its length depends on: those between the lowest and the highest
-    body its nodes sit on (hinge k joins body k and body k + 1 in the five-hinge chain)."""
-    body = {p.name: pm.thumb.body_index(p.body) for p in t.points}
+    body its nodes sit on (:func:`fivelink.blocks.tendon_nodes`: its control points and any
+    points on a hinge axis; hinge k joins body k and body k + 1 in the five-hinge chain)."""
+    from ..blocks import tendon_nodes
+    from .strands import single_block
+
     skel = pm.thumb.skeleton
     groups = []
-    for b in t.blocks:
-        names = [*b.points, *(x for x in (b.before, b.after, b.centre) if x), *(b.axis or ())]
-        idx = [body[n] for n in names]
-        if b.kind == "B":
-            assert b.joint is not None
-            idx.append(pm.thumb.body_index(skel.joint(b.joint).parent))
+    for k in range(len(t.blocks)):
+        idx = [pm.thumb.body_index(n.body) for n in tendon_nodes(skel, single_block(t, k))]
         groups.append(frozenset(range(min(idx), max(idx))))
     return groups
+
+
+def geometry_path(t: Tendon) -> bool:
+    """An OpenSim GeometryPath holds every block of ``t`` exactly (each kind's
+    ``geometry_path``): it needs no function-based path and no fit."""
+    return all(BLOCK_KINDS[b.kind].geometry_path for b in t.blocks)
+
+
+def _kinds(t_list, having) -> tuple[str, ...]:
+    """The block kinds of the tendons ``t_list`` for which ``having(kind)`` holds, in the
+    registry's order."""
+    used = {b.kind for t in t_list for b in t.blocks}
+    return tuple(k for k, v in BLOCK_KINDS.items() if k in used and having(v))
+
+
+def kind_words(letters: tuple[str, ...]) -> str:
+    """Block kinds in words: ``A, E and W``."""
+    return " and ".join(filter(None, [", ".join(letters[:-1]), letters[-1]])) if letters else ""
 
 
 #: Version of the fit cache's format (bump on a change of its JSON layout).
@@ -215,7 +235,8 @@ def _fit_key(pm: PathModel, seed: int) -> str:
     here = Path(__file__).resolve().parent
     parts = [
         FIT_CACHE_VERSION,
-        hashlib.sha256(b"".join((here / f).read_bytes() for f in ("polyfit.py", "osim.py", "lepton.py"))).hexdigest(),
+        hashlib.sha256(b"".join((here / f).read_bytes() for f in ("polyfit.py", "osim.py", "lepton.py"))
+                       + b"".join(f.read_bytes() for f in sorted((here.parent / "blocks").glob("*.py")))).hexdigest(),
         seed, N_FIT, N_TEST, ORDERS, ARM_TOL_MM,
         [(j.name, j.point.tolist(), j.direction.tolist(), list(j.range)) for j in skel.joints],
         skel.mp_axis_order, skel.cmc_type,
@@ -271,8 +292,8 @@ def _write_fits(f: Path, fits: dict[str, PolyFit]) -> None:
 
 
 def fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, dict[int, PolyFit]]:
-    """The polynomials of the blocks with no exact form (B, F: :func:`.lepton.exact_block`),
-    muscle -> block -> fit, from the cache (JSON keyed by :func:`_fit_key`, never unpickled)
+    """The polynomials of the blocks with no exact form (B, F: :func:`.lepton.exact_block`)
+    of the muscles a GeometryPath does not hold (:func:`geometry_path`), muscle -> block -> fit, from the cache (JSON keyed by :func:`_fit_key`, never unpickled)
     when they were fitted before."""
     f = _fit_cache_file(_fit_key(pm, seed))
     cached = _read_fits(f) if f is not None else None
@@ -301,7 +322,7 @@ def _fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, PolyFit]:
     q_test = rng.uniform(skel.lower, skel.upper, size=(N_TEST, 5))
     fits = {}
     for t in pm.tendons:
-        if all(b.kind == "A" for b in t.blocks):
+        if geometry_path(t):
             continue
         for k in range(len(t.blocks)):
             if exact_block(pm.thumb, t, k, "x") is not None:
@@ -402,13 +423,11 @@ def export_osim(
     cs = capacity_set(pcsa_set)
     missing_capacity(cs.name, pm.tendons)
     f_max = {t.name: t.pcsa[cs.name] / CM2 * cs.specific_tension for t in pm.tendons}
-    function = [
-        t
-        for t in pm.tendons
-        if paths == "function" and any(b.kind not in GEOMETRY_BLOCKS for b in t.blocks)
-    ]
+    function = [t for t in pm.tendons if paths == "function" and not geometry_path(t)]
     wraps = _wrap_objects(pm, [t for t in pm.tendons if t not in function])
     fits = fit_paths(pm, seed=seed) if function else {}
+    closed = _kinds(pm.tendons, lambda v: v.lepton is not None)
+    fitted = _kinds(pm.tendons, lambda v: v.lepton is None)
     exprs = {t.name: length_expression(pm.thumb, t, fits.get(t.name, {})) for t in function}
     params: dict[str, MuscleParameters] = {}
     if actuators == "muscles":
@@ -419,8 +438,12 @@ def export_osim(
         f"Exported by fivelink {__version__} from model '{skel.name}' ({skel.path}) and tendons "
         f"{', '.join(t.name for t in pm.tendons)}. Lengths in m, angles in rad, forces in N. "
         f"Maximal forces: capacity set '{cs.name}' ({cs.specific_tension:g} N/cm^2). "
-        "Function-based paths: fivelink's block lengths as expressions of the coordinates, A, E "
-        "and W blocks in closed form, B and F blocks as fitted polynomials ("
+        "Function-based paths: fivelink's block lengths as expressions of the coordinates, "
+        + ", ".join(
+            [f"{kind_words(closed)} blocks in closed form"] * bool(closed)
+            + [f"{kind_words(fitted)} blocks as fitted polynomials"] * bool(fitted)
+        )
+        + " ("
         + "; ".join(
             f"{n} block {k + 1} order {f.order}, moment arm worst {f.arm_max_mm:.6f} mm"
             for n, fs in fits.items()
@@ -577,11 +600,7 @@ def export_osim(
         sub(ca, "coordinate", j.name)
         sub(ca, "optimal_force", repr(RESERVE_NM))
     sub(forceset, "groups")
-    approx = tuple(
-        t.name
-        for t in pm.tendons
-        if t.name in straight and any(b.kind not in GEOMETRY_BLOCKS for b in t.blocks)
-    )
+    approx = tuple(t.name for t in pm.tendons if t.name in straight and not geometry_path(t))
     return OsimExport(
         document(doc),
         fits,
@@ -593,31 +612,54 @@ def export_osim(
         cs.name,
         params,
         f_max,
+        closed,
     )
 
 
-#: Blocks an OpenSim GeometryPath holds exactly: A (path points), W (WrapCylinder with a
-#: quadrant), S (WrapSphere).
-GEOMETRY_BLOCKS = ("A", "W", "S")
 #: A WrapCylinder's length, in radii beyond the axial extent of its tendon's two points.
 CYLINDER_MARGIN_RADII = 4.0
 
 
 @dataclass(frozen=True)
 class _Wrap:
-    """A wrap object for block ``block`` of ``muscle``: on ``body``, its frame (origin [m],
-    body-fixed X-Y-Z angles [rad]: z the cylinder axis, x the wrapped side), radius and
-    length [m]."""
+    """A wrap object for block ``block`` of ``muscle``: its OpenSim ``element``
+    (WrapCylinder, WrapSphere) on ``body``, its frame (origin [m], body-fixed X-Y-Z angles
+    [rad]: z the cylinder axis, x the wrapped side), quadrant, radius [m] and the element's
+    further properties ([m])."""
 
     muscle: str
     block: int
     name: str
-    kind: str  # WrapCylinder | WrapSphere
+    element: str
     body: str
     origin: np.ndarray
     euler: tuple[float, float, float]
+    quadrant: str
     radius: float
-    length: float
+    extra: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class _WrapObjects:
+    """The OpenSim wrap objects of block ``block`` of ``muscle`` (named ``name``), from its
+    kind's wrapping surface (:class:`fivelink.blocks.WrapOut`)."""
+
+    muscle: str
+    block: int
+    name: str
+
+    def cylinder(self, c: Cylinder) -> _Wrap:
+        """A WrapCylinder: quadrant +x toward the wrapped side, :data:`CYLINDER_MARGIN_RADII`
+        radii longer at each end than the tendon's points reach along the axis."""
+        frame = np.column_stack([c.side, np.cross(c.axis, c.side), c.axis])
+        length = 2 * (c.reach + CYLINDER_MARGIN_RADII * c.radius)
+        return _Wrap(self.muscle, self.block, self.name, "WrapCylinder", c.body, c.centre,
+                     _euler_of(frame), "+x", c.radius, (("length", length),))  # fmt: skip
+
+    def sphere(self, s: Sphere) -> _Wrap:
+        """A WrapSphere (all quadrants: a free obstacle)."""
+        return _Wrap(self.muscle, self.block, self.name, "WrapSphere", s.body, s.centre,
+                     (0.0, 0.0, 0.0), "all", s.radius)  # fmt: skip
 
 
 def _euler_of(r: np.ndarray) -> tuple[float, float, float]:
@@ -627,53 +669,29 @@ def _euler_of(r: np.ndarray) -> tuple[float, float, float]:
 
 
 def _wrap_objects(pm: PathModel, tendons) -> dict[str, list[_Wrap]]:
-    """Body -> the wrap objects of the W and S blocks of ``tendons`` (geometry paths). A W
-    block's cylinder: its axis from the block's first to its second axis point (fivelink's
-    tendon turns about it in the right-hand sense), the quadrant +x toward the middle of the
-    wrap at the reference posture (as the MJCF export's side site)."""
+    """Body -> the wrap objects of the blocks of ``tendons`` (geometry paths) that wrap over a
+    surface (their kind's ``wrap``: a W block's cylinder, its axis from the block's first to
+    its second axis point, the wrapped side toward the middle of the wrap at the reference
+    posture, as the MJCF export's side site; an S block's sphere)."""
     out: dict[str, list[_Wrap]] = {}
     for t in tendons:
         for k, b in enumerate(t.blocks):
-            if b.kind not in "WS":
+            wrap = BLOCK_KINDS[b.kind].wrap
+            if wrap is None:
                 continue
-            assert b.radius is not None
-            name = f"{t.name}_wrap{k + 1}"
-            if b.kind == "S":
-                assert b.centre is not None
-                c = t.point(b.centre)
-                w = _Wrap(t.name, k, name, "WrapSphere", c.body, c.position, (0.0, 0.0, 0.0),
-                          b.radius, 0.0)  # fmt: skip
-            else:
-                assert b.axis is not None
-                c0, c1 = (t.point(n) for n in b.axis)
-                u = (c1.position - c0.position) / np.linalg.norm(c1.position - c0.position)
-                mid = 0.5 * (c0.position + c1.position)
-
-                def normal(name, mid=mid, u=u, t=t):
-                    v = t.point(name).position - mid
-                    return v - v.dot(u) * u
-
-                a, e = normal(b.points[0]), normal(b.points[1])
-                phi = math.atan2(float(np.cross(a, e).dot(u)), float(a.dot(e))) % (2 * math.pi)
-                xa = a / np.linalg.norm(a)
-                side = math.cos(phi / 2) * xa + math.sin(phi / 2) * np.cross(u, xa)
-                frame = np.column_stack([side, np.cross(u, side), u])
-                reach = max(abs(float((t.point(n).position - mid) @ u)) for n in b.points)
-                length = 2 * (reach + CYLINDER_MARGIN_RADII * b.radius)
-                w = _Wrap(t.name, k, name, "WrapCylinder", c0.body, mid, _euler_of(frame),
-                          b.radius, length)  # fmt: skip
+            w = wrap(t, b, _WrapObjects(t.name, k, f"{t.name}_wrap{k + 1}"))
             out.setdefault(w.body, []).append(w)
     return out
 
 
 def _write_wrap(parent: ET.Element, w: _Wrap) -> None:
-    e = sub(parent, w.kind, name=w.name)
+    e = sub(parent, w.element, name=w.name)
     sub(e, "xyz_body_rotation", vec(w.euler))
     sub(e, "translation", vec(w.origin))
-    sub(e, "quadrant", "+x" if w.kind == "WrapCylinder" else "all")
+    sub(e, "quadrant", w.quadrant)
     sub(e, "radius", repr(float(w.radius)))
-    if w.kind == "WrapCylinder":
-        sub(e, "length", repr(float(w.length)))
+    for key, value in w.extra:
+        sub(e, key, repr(float(value)))
 
 
 def _num_text(v: float) -> str:

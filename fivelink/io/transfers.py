@@ -3,10 +3,10 @@ points, and the recipient whose path it takes over."""
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..blocks import BLOCK_KINDS
 from ..exceptions import DataFileError
 from ..spec import BODY_NAMES, TENDON_PCSA_SETS, Block, ControlPoint, Tendon, Transfer
 from ..units import CM2, MM
@@ -82,20 +82,22 @@ def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
 
 
 def recipient_tail(rec: Tendon, join_at: str, path) -> list[Block]:
-    """The recipient's blocks distal of ``join_at`` (an A block containing it is cut there)."""
+    """The recipient's blocks distal of ``join_at`` (a block containing it inside is cut
+    there when its kind can be: :attr:`fivelink.blocks.BlockKind.rest_from`, an A polyline)."""
     tail, started = [], False
     for b in rec.blocks:
         if started:
             tail.append(b)
         elif join_at in b.points:
             k = b.points.index(join_at)
+            rest_from = BLOCK_KINDS[b.kind].rest_from
             if k == len(b.points) - 1:
                 started = True  # the join point ends this block; the next ones follow
-            elif b.kind == "A":
-                tail.append(dataclasses.replace(b, points=b.points[k:]))
-                started = True
             elif k == 0:
                 tail.append(b)
+                started = True
+            elif rest_from is not None:
+                tail.append(rest_from(b, k))
                 started = True
             else:
                 raise DataFileError(
