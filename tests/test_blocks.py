@@ -163,6 +163,17 @@ def test_every_block_kind_is_registered_once_in_its_own_module():
     assert having("needs_tangents") == ["B", "F"]
     assert having("hinge_nodes") == ["B"]
     assert having("has_radius") == ["W", "S"]
+    # the exports' and the transfers' rules (fivelink.export, fivelink.io.transfers, whatif)
+    assert having("geometry_path") == ["A", "W", "S"]  # an OpenSim GeometryPath holds them
+    assert having("wrap") == ["W", "S"]  # over a surface: WrapCylinder / WrapSphere, geoms
+    assert having("lepton") == ["A", "E", "W"]  # closed form; the others fitted
+    assert having("mujoco") == ["A", "E", "W", "S"]  # the others as fitted strands
+    assert having("rest_from") == ["A"]  # a transfer may join inside it
+    for letter, kind in blocks.BLOCK_KINDS.items():
+        for rule in ("wrap", "lepton", "mujoco", "rest_from", "join"):
+            fn = getattr(kind, rule)
+            module = f"fivelink.blocks.{letter.lower()}"
+            assert fn is None or fn.__module__ in (module, "fivelink.blocks.registry"), rule
 
 
 @pytest.fixture
