@@ -150,15 +150,17 @@ def _site(t: Tendon, point: str) -> str:
     return f"{t.name}_{point}"
 
 
+#: A branch of a spatial tendon: its divisor, its items, whether the next may continue it.
+_Branch = tuple[float, list[tuple[str, ...]], bool]
+
+
 class _Spatial:
     """The branches of one spatial tendon being written (:class:`fivelink.blocks.MujocoPath`):
     each block kind adds its items (sites, wrapping geoms made in their bodies) to them."""
 
     def __init__(self, t: Tendon, bodies: dict[str, ET.Element]):
-        self.t, self.bodies, self.k = t, bodies, 0
-        self.branches: list[
-            tuple[float, list[tuple[str, ...]], bool]
-        ] = []  # divisor, items, joinable
+        self.t, self.bodies, self.k = t, bodies, 0  # k: the block being written
+        self.branches: list[_Branch] = []
 
     def site(self, point: str) -> tuple[str, ...]:
         """The site of the tendon's control point ``point``."""

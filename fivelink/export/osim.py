@@ -293,8 +293,9 @@ def _write_fits(f: Path, fits: dict[str, PolyFit]) -> None:
 
 def fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, dict[int, PolyFit]]:
     """The polynomials of the blocks with no exact form (B, F: :func:`.lepton.exact_block`)
-    of the muscles a GeometryPath does not hold (:func:`geometry_path`), muscle -> block -> fit, from the cache (JSON keyed by :func:`_fit_key`, never unpickled)
-    when they were fitted before."""
+    of the muscles a GeometryPath does not hold (:func:`geometry_path`), muscle -> block ->
+    fit, from the cache (JSON keyed by :func:`_fit_key`, never unpickled) when they were
+    fitted before."""
     f = _fit_cache_file(_fit_key(pm, seed))
     cached = _read_fits(f) if f is not None else None
     if cached is None:
