@@ -434,3 +434,19 @@ def test_the_c_kernel_takes_every_shared_constant_from_the_generated_header():
         assert build.library_key("x", "gcc") != key
     finally:
         qp.MAXIT = old
+
+
+def test_the_library_key_follows_the_python_the_kernel_is_generated_from(monkeypatch, tmp_path):
+    # a change to a block kind's code (not only its letter) is a new compiled library
+    from fivelink.kernel import build
+
+    key = build.library_key("x", "gcc")
+    fake = tmp_path / "blocks"
+    fake.mkdir()
+    for f in (build.GENERATOR_SOURCES[2]).glob("*.py"):
+        (fake / f.name).write_text(f.read_text())
+    sources = (*build.GENERATOR_SOURCES[:2], fake)
+    monkeypatch.setattr(build, "GENERATOR_SOURCES", sources)
+    assert build.library_key("x", "gcc") == key
+    (fake / "e.py").write_text((fake / "e.py").read_text() + "\n# a changed kind\n")
+    assert build.library_key("x", "gcc") != key

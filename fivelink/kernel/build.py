@@ -52,11 +52,34 @@ def compiler() -> str | None:
     return None
 
 
+#: The Python the generated posture function is written from (the symbolic kernel, its
+#: layout and every block kind's length): a change to any of them is a new library.
+GENERATOR_SOURCES = (
+    Path(__file__).resolve().parent / "symbolic.py",
+    Path(__file__).resolve().parent / "layout.py",
+    Path(__file__).resolve().parent.parent / "blocks",
+)
+
+
+def _generator_text() -> str:
+    files = []
+    for source in GENERATOR_SOURCES:
+        files += sorted(source.glob("*.py")) if source.is_dir() else [source]
+    return "\n".join(f"{f.name}\n{f.read_text()}" for f in files)
+
+
 def library_key(structure_key: str, cc: str) -> str:
-    """Hash of the structure, the kernel source, its generated ``fl_config.h``, the compiler
-    and the flags."""
+    """Hash of the structure, the kernel source, its generated ``fl_config.h``, the Python it
+    is generated from (:data:`GENERATOR_SOURCES`), the compiler and the flags."""
     text = "\n".join(
-        [structure_key, KERNEL_C.read_text(), config_header(), cc, " ".join(CFLAGS)]
+        [
+            structure_key,
+            KERNEL_C.read_text(),
+            config_header(),
+            _generator_text(),
+            cc,
+            " ".join(CFLAGS),
+        ]
     )
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
