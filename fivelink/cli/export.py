@@ -98,14 +98,22 @@ def _paths_option(p) -> None:
     from ..export.osim import PATH_MODES
     from ..export.osim_muscles import ACTUATOR_MODES
 
+    from ..blocks import BLOCK_KINDS
+
+    def letters(kinds) -> str:
+        return ", ".join(k.kind for k in kinds)
+
+    kinds = list(BLOCK_KINDS.values())
     p.add_argument(
         "--paths",
         choices=PATH_MODES,
         default=PATH_MODES[0],
-        help="muscles with B/E/F/W blocks: function (function-based: A, E, W blocks in closed "
-        "form, B and F fitted; fivelink's moment arms; OpenSim's joint reactions then omit "
-        "their compression) or points (straight segments through the control points; "
-        "reactions include compression)",
+        help=f"muscles with a block other than {letters(k for k in kinds if k.geometry_path)} "
+        "(those are exact geometry paths): function (function-based: "
+        f"{letters(k for k in kinds if k.lepton)} blocks in closed form, "
+        f"{letters(k for k in kinds if not k.lepton)} fitted; fivelink's moment arms; "
+        "OpenSim's joint reactions then omit their compression) or points (straight segments "
+        "through the control points; reactions include compression)",
     )
     p.add_argument(
         "--actuators",
