@@ -95,10 +95,9 @@ def register(sub) -> None:
 
 
 def _paths_option(p) -> None:
+    from ..blocks import BLOCK_KINDS
     from ..export.osim import PATH_MODES
     from ..export.osim_muscles import ACTUATOR_MODES
-
-    from ..blocks import BLOCK_KINDS
 
     def letters(kinds) -> str:
         return ", ".join(k.kind for k in kinds)
