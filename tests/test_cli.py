@@ -280,7 +280,7 @@ def test_commands_do_not_load_the_soft_tissue_models(capsys):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
     from fivelink.carpus.sim import GRAVITY, METHODS
-    from fivelink.cmc.model import MUSCLE_ANCHORS
+    from fivelink.cmc.whatif import MUSCLE_ANCHORS
 
     for argv, names in (
         (["carpus", "simulate", "-h"], [*GRAVITY, "none"]),

@@ -137,8 +137,8 @@ def test_the_new_what_ifs_help_lists_their_registries(capsys):
     """`--trapezium-convex` and `--muscle-floor` list exactly their registries' names in the
     help; a bad name is one error line naming the valid ones."""
     from fivelink.cli import main
-    from fivelink.cmc.model import MUSCLE_FLOORS
     from fivelink.cmc.saddle import CONVEX_ALONG
+    from fivelink.cmc.whatif import MUSCLE_FLOORS
 
     with pytest.raises(SystemExit):
         main(["cmc", "check", "-h"])

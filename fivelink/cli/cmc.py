@@ -33,22 +33,6 @@ def _activations(text: str | None) -> dict[str, float]:
     return out
 
 
-def _what_if(model) -> dict:
-    """The model's settings that have what-ifs, for every JSON output (the default model:
-    prestrain 0, the paper's muscle elements, the saddle surfaces, two strains, eq. 12's
-    numerical muscle floor, the trapezium convex along flexion-extension)."""
-    return {
-        "ligament_prestrain": model.lig_prestrain,
-        "muscle_anchor": model.muscle_anchor,
-        "surfaces": model.surfaces,
-        "muscle_strain": model.muscle_strain,
-        "muscle_floor": model.muscle_floor_rule,
-        "trapezium_convex": None
-        if model.saddle is None
-        else model.saddle.spec.trapezium_convex,
-    }
-
-
 def _simulate_options(args) -> None:
     """``cmc simulate``'s options, checked before any work (a bad one after the model's build
     and start search wasted seconds)."""
@@ -76,6 +60,7 @@ def cmd_cmc(args) -> int:
     from ..cmc import build_cmc_model
     from ..cmc.experiments import fixed_axes, rom, single_muscle_table
     from ..cmc.sim import equilibrium_start, ramp, simulate
+    from ..cmc.whatif import settings
 
     if args.what == "simulate":
         _simulate_options(args)
@@ -106,7 +91,7 @@ def cmd_cmc(args) -> int:
     if args.what == "muscles":
         muscles = single_muscle_table(model, progress=args.progress)
         if args.json:
-            emit("cmc-muscles", [{**r, **_what_if(model)} for r in muscles], indent=1)
+            emit("cmc-muscles", [{**r, **settings(model)} for r in muscles], indent=1)
             return 0
         from ..report.cmc import format_muscles, muscles_markdown
 
@@ -117,7 +102,7 @@ def cmd_cmc(args) -> int:
         sims = r.pop("_sims")
         axes = fixed_axes(model, sims)
         r["fixed_axes"] = axes
-        r.update(_what_if(model))
+        r.update(settings(model))
         if args.json:
             emit("cmc-rom", r, indent=1)
             return 0
@@ -146,7 +131,7 @@ def cmd_cmc(args) -> int:
 
         write_cmc_html(model, start, sim, args.html)
     if args.json:
-        emit("cmc-simulate", {**sim.to_dict(), **_what_if(model)}, indent=None)
+        emit("cmc-simulate", {**sim.to_dict(), **settings(model)}, indent=None)
         return 0
     from ..report.cmc import format_simulation
 
@@ -174,12 +159,13 @@ def _check(model, as_json: bool) -> int:
 def _arms(model, as_json: bool, markdown: bool) -> int:
     from ..cmc.arms import muscle_arms
     from ..cmc.sim import equilibrium_start, require_seated
+    from ..cmc.whatif import settings
     from ..report.cmc import arms_markdown, format_arms
 
     require_seated(equilibrium_start(model))
     r = muscle_arms(model)
     if as_json:
-        emit("cmc-arms", {**r, **_what_if(model)}, indent=1)
+        emit("cmc-arms", {**r, **settings(model)}, indent=1)
         return 0
     print((arms_markdown if markdown else format_arms)(r))
     return 0
@@ -264,7 +250,7 @@ def register(sub) -> None:
             help="a what-if: every ligament starts at strain E beyond eq. 12's (0 to 0.3; "
             "default the geometry's, else 0, the paper's model)",
         )
-        q.add_argument(  # validated by build_cmc_model (cmc.model.MUSCLE_ANCHORS), so that
+        q.add_argument(  # validated by build_cmc_model (cmc.whatif.MUSCLE_ANCHORS), so that
             "--muscle-anchor",  # registering the CLI does not import the CMC1 package
             default=None,
             metavar="{paper,tendon,joint}",
@@ -273,7 +259,7 @@ def register(sub) -> None:
             "fivelink's tendon segments across the CMC; joint = their fixed ends moved to the "
             "joint",
         )
-        q.add_argument(  # validated by build_cmc_model (cmc.model.SURFACES)
+        q.add_argument(  # validated by build_cmc_model (cmc.whatif.SURFACES)
             "--surfaces",
             default=None,
             metavar="{saddle,bones}",
@@ -296,7 +282,7 @@ def register(sub) -> None:
             "(default; the F/E axis in the trapezium, Hollister 1992); abduction-adduction = a "
             "what-if, the surfaces turned a quarter turn",
         )
-        q.add_argument(  # validated by build_cmc_model (cmc.model.MUSCLE_FLOORS)
+        q.add_argument(  # validated by build_cmc_model (cmc.whatif.MUSCLE_FLOORS)
             "--muscle-floor",
             default=None,
             metavar="{numerical,rest}",

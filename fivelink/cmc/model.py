@@ -25,7 +25,16 @@ from ..tissue.mesh import mass_properties, near_vertices, open_edges
 from ..units import MM
 from . import muscle as hill
 from .geometry import CmcGeometry, default_geometry, load_cmc_geometry
-from .saddle import CONVEX_ALONG, QuadricSurface, Saddle, SaddleSpec, build_saddle
+from .saddle import QuadricSurface, Saddle, SaddleSpec, build_saddle
+from .whatif import (
+    MAX_PRESTRAIN,
+    MUSCLE_ANCHORS,
+    MUSCLE_FLOORS,
+    MUSCLE_STRAINS,
+    SURFACES,
+    check_what_ifs,
+    floor_share,
+)
 
 DATA_FILE = Path(__file__).resolve().parent.parent / "data" / "cmc.toml"
 
@@ -55,7 +64,7 @@ class CmcModel:
         lig_k: per ligament element, CSA / CSA_avg x c [N/m^2]; lig_c: c [N/m^2];
             csa_avg_mm2: CSA_avg [mm^2]; lig_prestrain: the ligaments' strain at the
             reference beyond eq. 12's (0: the paper's model; a what-if); muscle_anchor: where
-            the muscle lines' fixed ends sit (:data:`MUSCLE_ANCHORS`).
+            the muscle lines' fixed ends sit (:data:`fivelink.cmc.whatif.MUSCLE_ANCHORS`).
         f_max, ia, c1, c2: per muscle element [N], [-], passive law coefficients;
             muscle_length: the muscle belly's length l_m = l_f / i_a [m] (eq. 6), over which
             a length change of the element is the muscle's strain (:mod:`.muscle`).
@@ -86,7 +95,7 @@ class CmcModel:
     lig_prestrain: float = 0.0
     muscle_anchor: str = "paper"
     muscle_strain: str = "two"
-    #: eq. 12's lower bound of each muscle element's force [N] (:data:`MUSCLE_FLOORS`)
+    #: eq. 12's lower bound of each muscle element's force [N] (:data:`fivelink.cmc.whatif.MUSCLE_FLOORS`)
     muscle_floor: np.ndarray | None = None
     muscle_floor_rule: str = "numerical"
     surfaces: str = "saddle"
@@ -155,38 +164,6 @@ def _near(mesh: TriMesh, other: TriMesh, within: float) -> np.ndarray:
     return mesh.vertices[near_vertices(mesh, other, within)]
 
 
-#: Where each muscle element's ends sit (cmc.toml ``[muscles] anchor``, ``--muscle-anchor``).
-MUSCLE_ANCHORS = {
-    "paper": "the paper's element: from an MC1 point near the joint to a trapezoidal attachment "
-    "point, both on the tendon's line across the CMC, ``reach_mm`` either side of the line's "
-    "point nearest the joint centre (the trapezium cartilage's centroid), or at the tendon's "
-    "own point where that is nearer: the tendon's line of action at the reference",
-    "tendon": "a what-if: the tendon path's last trapezium-side point (a pulley, retinaculum "
-    "or origin) to its first point carried by the MC1 (fivelink's tendon segment)",
-    "joint": "a what-if: the tendon segment with its fixed end moved along the line to its "
-    "point nearest the joint centre (the moving end stays at the tendon's point)",
-}
-#: Eq. 12's lower bound of a muscle element's force (cmc.toml ``[muscles] eq12_floor``,
-#: ``--muscle-floor``): the fraction of F_max, or the passive law's force at zero strain.
-MUSCLE_FLOORS = {
-    "numerical": "0.1 % of F_max: a muscle's passive force is positive at any length (eq. 8), "
-    "nothing more",
-    "rest": "a what-if: the passive law's force at zero strain (6.5 % of F_max, eq. 9): no "
-    "muscle starts shorter than its rest length, so that one strain (the paper's) starts at "
-    "or beyond the active law's optimum",
-}
-#: The articular surfaces (cmc.toml ``[contact] surfaces``, ``--surfaces``).
-SURFACES = {
-    "saddle": "a saddle on a saddle from published principal radii and cartilage thicknesses, "
-    "placed on the bones' articular patches (:mod:`fivelink.cmc.saddle`), the layers "
-    "overlapping at the reference as the in vivo joint space says",
-    "bones": "a what-if: the bones' articular patches dilated by a uniform cartilage layer "
-    "(the paper's construction on its MRI bones; on the myo-sim bones two domes that barely "
-    "touch)",
-}
-
-#: Eq. 12's "numerical" muscle floor, per F_max (:data:`MUSCLE_FLOORS`).
-NUMERICAL_FLOOR = 1e-3
 #: A "joint"-anchored line keeps at least this length [m].
 MIN_LINE = 1e-3
 
@@ -253,11 +230,6 @@ def _direction(t: Table, key: str) -> np.ndarray:
     return v / scale
 
 
-#: The largest ligament prestrain accepted (the quadratic law of eq. 4 is the toe region;
-#: ligaments fail at strains of the order of 0.1-0.2).
-MAX_PRESTRAIN = 0.3
-
-
 def build_cmc_model(
     pcsa_set: str = TENDON_PCSA_SETS[0],
     geometry: str | Path | None = None,
@@ -274,48 +246,25 @@ def build_cmc_model(
     CMC). Built once per PCSA set and geometry contents (an edited directory is rebuilt).
     ``ligament_prestrain`` (a what-if; default the geometry's ``[ligaments] prestrain``, else
     cmc.toml's 0, the paper's): every ligament's strain at the reference beyond eq. 12's.
-    ``muscle_anchor``: one of :data:`MUSCLE_ANCHORS` (default cmc.toml's ``"paper"``);
-    ``surfaces``: one of :data:`SURFACES` (default the geometry's ``[contact] surfaces``, else
-    cmc.toml's ``"saddle"``); ``muscle_strain``: ``"two"`` or ``"one"`` (cmc.toml's ``[muscles]
-    strain``, see there); ``trapezium_convex``: which motion runs along the trapezium's
-    convexity, one of :data:`fivelink.cmc.saddle.CONVEX_ALONG` (default cmc.toml's
-    ``[contact.saddle] trapezium_convex``, "flexion-extension"); ``muscle_floor``: one of :data:`MUSCLE_FLOORS` (default cmc.toml's
-    ``[muscles] eq12_floor``, "numerical")."""
-    if muscle_floor is not None and muscle_floor not in MUSCLE_FLOORS:
-        from ..exceptions import InvalidValue
-
-        raise InvalidValue(
-            f"unknown muscle floor {muscle_floor!r}; valid: {', '.join(MUSCLE_FLOORS)}"
-        )
-    if trapezium_convex is not None and trapezium_convex not in CONVEX_ALONG:
-        from ..exceptions import InvalidValue
-
-        raise InvalidValue(
-            f"unknown trapezium convexity {trapezium_convex!r}; valid: {', '.join(CONVEX_ALONG)}"
-        )
-    if muscle_anchor is not None and muscle_anchor not in MUSCLE_ANCHORS:
-        from ..exceptions import InvalidValue
-
-        raise InvalidValue(
-            f"unknown muscle anchor {muscle_anchor!r}; valid: {', '.join(MUSCLE_ANCHORS)}"
-        )
-    if muscle_strain is not None and muscle_strain not in ("one", "two"):
-        from ..exceptions import InvalidValue
-
-        raise InvalidValue(f"unknown muscle strain reading {muscle_strain!r}; valid: one, two")
-    if surfaces is not None and surfaces not in SURFACES:
-        from ..exceptions import InvalidValue
-
-        raise InvalidValue(f"unknown CMC surfaces {surfaces!r}; valid: {', '.join(SURFACES)}")
-    if ligament_prestrain is not None and not (
-        np.isfinite(ligament_prestrain) and 0.0 <= ligament_prestrain <= MAX_PRESTRAIN
-    ):
-        from ..exceptions import InvalidValue
-
-        raise InvalidValue(
-            f"the ligament prestrain must be 0 to {MAX_PRESTRAIN:g} (a strain, 0 = the "
-            f"paper's), got {ligament_prestrain}"
-        )
+    The what-ifs' choices are :mod:`fivelink.cmc.whatif`'s registries (checked first:
+    :func:`~fivelink.cmc.whatif.check_what_ifs`). ``muscle_anchor``: one of
+    :data:`~fivelink.cmc.whatif.MUSCLE_ANCHORS` (default cmc.toml's ``"paper"``); ``surfaces``:
+    one of :data:`~fivelink.cmc.whatif.SURFACES` (default the geometry's ``[contact]
+    surfaces``, else cmc.toml's ``"saddle"``); ``muscle_strain``: one of
+    :data:`~fivelink.cmc.whatif.MUSCLE_STRAINS` (cmc.toml's ``[muscles] strain``, see there);
+    ``trapezium_convex``: which motion runs along the trapezium's convexity, one of
+    :data:`fivelink.cmc.saddle.CONVEX_ALONG` (default cmc.toml's ``[contact.saddle]
+    trapezium_convex``, "flexion-extension"); ``muscle_floor``: one of
+    :data:`~fivelink.cmc.whatif.MUSCLE_FLOORS` (default cmc.toml's ``[muscles] eq12_floor``,
+    "numerical")."""
+    check_what_ifs(
+        ligament_prestrain=ligament_prestrain,
+        muscle_anchor=muscle_anchor,
+        surfaces=surfaces,
+        muscle_strain=muscle_strain,
+        trapezium_convex=trapezium_convex,
+        muscle_floor=muscle_floor,
+    )
     if geometry is None:
         return _build(
             pcsa_set,
@@ -479,7 +428,7 @@ def _build(
         mt.number("passive_at_30", positive=True),
     )
     anchor = anchor or mt.str("anchor", sorted(MUSCLE_ANCHORS))
-    strain_reading = strain_reading or mt.str("strain", ["one", "two"])
+    strain_reading = strain_reading or mt.str("strain", sorted(MUSCLE_STRAINS))
     joint = trap_cart.vertices.mean(axis=0)
     tendons = {t.name: t for t in load_tendons()}
     muscles, f_max, ia, groups, fibre = [], [], [], [], []
@@ -539,7 +488,7 @@ def _build(
             fibre.append(e.number("fibre_mm", positive=True) * MM)
     c1, c2 = hill.passive_coefficients(np.array(f_max), at0, at30)
     floor_rule = floor_rule or mt.str("eq12_floor", sorted(MUSCLE_FLOORS))
-    floor = np.array(f_max) * (at0 if floor_rule == "rest" else NUMERICAL_FLOOR)
+    floor = np.array(f_max) * floor_share(floor_rule, at0)
     return CmcModel(
         com_ref=com,
         mass=mass,

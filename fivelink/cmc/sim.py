@@ -195,7 +195,7 @@ def _start(model: CmcModel) -> Start:
     w0 = np.concatenate([c0.force, c0.moment])
     nl = len(model.ligaments)
     lower = np.zeros(len(u))
-    # a muscle's passive force is positive at any length (model.MUSCLE_FLOORS)
+    # a muscle's passive force is positive at any length (whatif.MUSCLE_FLOORS)
     lower[nl:] = model.muscle_floor if model.muscle_floor is not None else 1e-3 * model.f_max
     sol = lsq_linear(mat, -w0, bounds=(lower, np.inf), method="bvls", tol=1e-12)
     f = np.maximum(sol.x, lower)

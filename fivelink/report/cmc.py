@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .tables import format_table
 
-#: The what-if muscle lines in words (cmc.model.MUSCLE_ANCHORS' keys but the paper's).
+#: The what-if muscle lines in words (cmc.whatif.MUSCLE_ANCHORS' keys but the paper's).
 MUSCLE_ANCHOR_WORDS = {
     "tendon": "fivelink's tendon segments across the CMC",
     "joint": "tendon segments with their fixed ends moved to the joint",
