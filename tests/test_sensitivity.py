@@ -209,11 +209,13 @@ def test_a_truncated_saved_file_is_one_error_line_and_nulls_read_back_as_nan(
         [("intact", paths)], task_postures["key-pinch"], spreads, samples=5, progress=False
     )
     doc = summarize(res)
+    doc["a_negative_zero"] = -0.0  # the project's strict JSON (fivelink.jsonout): no -0.0
     file = save(res, doc, str(tmp_path / "s.nc"))
     back = load_saved(str(file))["summary"]
     nans = [k for k, v in _leaves(doc) if isinstance(v, float) and np.isnan(v)]
     assert nans  # e.g. the statistics five samples do not define
     assert all(np.isnan(v) for k, v in _leaves(back) if k in set(nans))
+    assert np.copysign(1.0, back["a_negative_zero"]) == 1.0
     data = file.read_bytes()
     for n in (100, len(data) // 2, len(data) - 8):
         cut = tmp_path / f"cut{n}.nc"

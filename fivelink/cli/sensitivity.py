@@ -19,6 +19,7 @@ from .args import (
 
 def cmd_sensitivity(args) -> int:
     from ..atomic import check_targets
+    from ..jsonout import json_text
     from ..sensitivity import (
         default_spreads,
         format_sensitivity,
@@ -27,7 +28,7 @@ def cmd_sensitivity(args) -> int:
         save,
         summarize,
     )
-    from ..sensitivity.report import check_save_format, json_text
+    from ..sensitivity.report import check_save_format
     from ..study import compile_scenario
 
     if args.samples < 1 or args.samples > 10_000_000:
@@ -63,7 +64,8 @@ def cmd_sensitivity(args) -> int:
         from ..problem import paths_provenance
         from ..schemas import emit
 
-        emit("sensitivity", None, text=json_text(doc), provenance=paths_provenance(cases[0][1]))
+        text = json_text(doc, indent=None)  # one line: a summary is long
+        emit("sensitivity", None, text=text, provenance=paths_provenance(cases[0][1]))
     else:
         print(format_sensitivity(doc))
     if args.save and not args.json:

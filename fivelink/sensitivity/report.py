@@ -10,6 +10,7 @@ import numpy as np
 
 from ..atomic import replacing
 from ..exceptions import DataFileError, InvalidValue
+from ..jsonout import json_text
 from ..report.tables import format_table
 from ..spec import SURFACE_NAMES
 from . import stats
@@ -129,23 +130,6 @@ def summarize(result: Sensitivity) -> dict:
     }
 
 
-def _finite_or_none(obj):
-    """``obj`` with every NaN or infinite number replaced by None (JSON null)."""
-    if isinstance(obj, dict):
-        return {k: _finite_or_none(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite_or_none(v) for v in obj]
-    if isinstance(obj, (float, np.floating)) and not np.isfinite(obj):
-        return None
-    return obj
-
-
-def json_text(doc: dict, indent: int | None = None) -> str:
-    """The summary as strict JSON: an undefined statistic (no finite sample, fewer samples
-    than an estimate needs, a zero variance) is ``null``, never ``NaN`` (not JSON)."""
-    return json.dumps(_finite_or_none(doc), indent=indent, allow_nan=False)
-
-
 def format_sensitivity(doc: dict) -> str:
     """Text tables of a summary."""
     out = [
@@ -245,7 +229,7 @@ def save(result: Sensitivity, doc: dict, path: str) -> Path:
     if p.suffix.lower() in (".nc", ".zarr"):
         from .dataset import save_dataset, to_dataset
 
-        return save_dataset(to_dataset(result, doc, json_text(doc)), p)
+        return save_dataset(to_dataset(result, doc, json_text(doc, indent=None)), p)
     run = result.runs[0]
     columns: dict[str, np.ndarray] = {
         "design": result.design.astype(np.int32),
@@ -266,7 +250,7 @@ def save(result: Sensitivity, doc: dict, path: str) -> Path:
     for k in range(result.geometry.shape[1]):
         columns[f"p{k}_m"] = result.geometry[:, k]
     attrs = {"seed": result.seed, "posture": result.posture, "load_N": result.load_n,
-             "summary_json": json_text(doc), "spreads_json": json.dumps(result.spreads.to_dict())}  # fmt: skip
+             "summary_json": json_text(doc, indent=None), "spreads_json": json.dumps(result.spreads.to_dict())}  # fmt: skip
     if p.suffix.lower() == ".nc":
         from scipy.io import netcdf_file
 
@@ -293,7 +277,7 @@ def save(result: Sensitivity, doc: dict, path: str) -> Path:
 
 
 def _nan_for_null(pairs) -> dict:
-    """JSON object pairs with null (an undefined statistic, :func:`json_text`) read as NaN, as
+    """JSON object pairs with null (an undefined statistic, :func:`fivelink.jsonout.json_text`) read as NaN, as
     :func:`summarize` made it."""
     return {k: (np.nan if v is None else v) for k, v in pairs}
 
