@@ -25,6 +25,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import median_us  # noqa: E402  (benchmarks/timing.py)
 
 
 def cold(cmd: list[str], runs: int, env: dict) -> tuple[float, float]:
@@ -39,18 +43,6 @@ def cold(cmd: list[str], runs: int, env: dict) -> tuple[float, float]:
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     return statistics.median(walls), statistics.median(cpus)
-
-
-def warm(fn, calls: int) -> float:
-    """Median wall time [us] of ``calls`` single calls after 50 warm-up calls."""
-    for _ in range(50):
-        fn()
-    times = []
-    for _ in range(calls):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e6
 
 
 def main() -> None:
@@ -81,8 +73,8 @@ def main() -> None:
     pm = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
     posture = fl.load_posture("key-pinch")
     single = fl.posture_solver(pm, posture=posture)
-    kernel = warm(lambda: single(posture.q, 10.0), args.calls)
-    rich = warm(lambda: fl.run_posture(pm, posture), args.calls)
+    kernel = median_us(lambda: single(posture.q, 10.0), args.calls, warmup=50)
+    rich = median_us(lambda: fl.run_posture(pm, posture), args.calls, warmup=50)
     print(f"\n{f'warm calls (median of {args.calls})':44s} {'[us]':>9s} {'ratio':>8s}")
     print(f"{'kernel single call (baseline)':44s} {kernel:9.1f} {1.0:8.1f}")
     print(f"{'run_posture (target <= 100 us)':44s} {rich:9.1f} {rich / kernel:8.1f}")

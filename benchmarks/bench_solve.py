@@ -24,28 +24,8 @@ import numpy as np
 import fivelink as fl
 from fivelink.kernel.engine import default_threads
 
-
-def best_of(fn, repeat: int, rounds: int = 3) -> float:
-    """Best of ``rounds`` mean wall times [us] of ``repeat`` calls."""
-    fn()  # warm up (imports, compile cache, parametrized problems)
-    out = []
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        for _ in range(repeat):
-            fn()
-        out.append((time.perf_counter() - t0) / repeat)
-    return min(out) * 1e6
-
-
-def median_of(fn, calls: int) -> float:
-    """Median wall time [us] of ``calls`` single calls."""
-    fn()
-    times = []
-    for _ in range(calls):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)) * 1e6
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import best_of_us, median_us  # noqa: E402  (benchmarks/timing.py)
 
 
 def cpu_name() -> str:
@@ -74,14 +54,14 @@ def main() -> None:
 
     rows = []  # (label, us per posture)
     rows.append(
-        ("kernel, one call (median of 1000)", median_of(lambda: solver(posture.q, 10.0), 1000))
+        ("kernel, one call (median of 1000)", median_us(lambda: solver(posture.q, 10.0), 1000))
     )
     for t in sorted({1, threads}):
         s = fl.posture_solver(pm, posture=posture, threads=t)
-        us = best_of(lambda s=s: s.batch(qs, 10.0), 1) / args.n
+        us = best_of_us(lambda s=s: s.batch(qs, 10.0), 1) / args.n
         rows.append((f"kernel, batch of {args.n}, {t} thread{'s' if t > 1 else ''}", us))
     rows.append(
-        ("rich path, exact (run_posture)", best_of(lambda: fl.run_posture(pm, posture), 200))
+        ("rich path, exact (run_posture)", best_of_us(lambda: fl.run_posture(pm, posture), 200))
     )
     for name, label in (
         ("osqp", "cvxpy + OSQP"),
@@ -91,12 +71,12 @@ def main() -> None:
         rows.append(
             (
                 f"{label} (run_posture)",
-                best_of(lambda name=name: fl.run_posture(pm, posture, solver=name), 30),
+                best_of_us(lambda name=name: fl.run_posture(pm, posture, solver=name), 30),
             )
         )
     base = dict(rows)["cvxpy + OSQP (run_posture)"]
     batch = fl.solve_batch(pm, qs, posture=posture)
-    arms = best_of(lambda: fl.moment_arms_batch(pm, qs[:10000]), 1) / 10000
+    arms = best_of_us(lambda: fl.moment_arms_batch(pm, qs[:10000]), 1) / 10000
 
     print(
         f"fivelink {fl.__version__} benchmark, posture {args.posture}, 10 N; {cpu_name()}, "
