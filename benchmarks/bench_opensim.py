@@ -143,7 +143,7 @@ def export_times(pm) -> tuple[float, float, float, float]:
     second ``fivelink export osim`` on the command line (wall and CPU, the process
     included)."""
     from fivelink.export import export_osim
-    from fivelink.export.osim import _fit_paths
+    from fivelink.export.osim_fits import _fit_paths
 
     t0 = time.perf_counter()
     _fit_paths(pm)

@@ -1,5 +1,5 @@
-"""The OpenSim export's fit cache: JSON keyed by everything a fit depends on, the same fits
-bitwise when read back, a moved point or a broken file fitted again."""
+"""The OpenSim export's fit cache (fivelink.export.osim_fits): JSON keyed by everything a fit
+depends on, the same fits bitwise when read back, a moved point or a broken file fitted again."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 
 import fivelink as fl
-from fivelink.export import osim
+from fivelink.export import osim_fits as osim
 
 
 def test_cached_fits_equal_fresh_ones_bitwise_and_the_key_follows_the_data(paths, tmp_path, monkeypatch):

@@ -1,5 +1,7 @@
-"""The thumb as an OpenSim model (``.osim``, OpenSim 4 XML); the setup files of one posture are
-in :mod:`.osim_setup`.
+"""The thumb as an OpenSim model (``.osim``, OpenSim 4 XML): its bodies, joints, actuators and
+the export's record. The muscles' paths and wraps are written by :mod:`.osim_paths`, the B and
+F blocks' fits made by :mod:`.osim_fits`, the muscles' parameters by :mod:`.osim_muscles`; the
+setup files of one posture are in :mod:`.osim_setup`.
 
 Written as XML directly: OpenSim is not imported (its wheel cannot share a process with
 casadi's); ``tests/opensim`` loads the files in OpenSim itself and compares.
@@ -52,21 +54,52 @@ import numpy as np
 from ..atomic import write_files
 from ..exceptions import InvalidValue
 from ..paths import PathModel, moment_arms_batch
-from ..spec import JOINT_NAMES, PCSA_SETS, Skeleton, Tendon
+from ..spec import JOINT_NAMES, PCSA_SETS, Skeleton
 from ..version import __version__
+from .osim_fits import ARM_TOL_MM, FIT_CACHE_VERSION, N_FIT, N_TEST, ORDERS, block_groups, fit_paths
 from .osim_muscles import ACTUATOR_MODES, MuscleParameters, muscle_parameters
-from .polyfit import PolyFit, fit_length
-from .xml import document, sub, vec
+from .osim_paths import (
+    CYLINDER_MARGIN_RADII,
+    GEOMETRY_BLOCKS,
+    PATH_MODES,
+    wrap_objects,
+    write_function_path,
+    write_geometry_path,
+    write_wrap,
+)
+from .polyfit import PolyFit
+from .xml import body_path, document, sub, vec
+
+#: The model writer's names and, as before the split, the paths' and the fits' (:mod:`.osim_paths`,
+#: :mod:`.osim_fits`).
+__all__ = [
+    "ARM_TOL_MM",
+    "BONE_MASS_KG",
+    "CYLINDER_MARGIN_RADII",
+    "FIT_CACHE_VERSION",
+    "GEOMETRY_BLOCKS",
+    "GEOMETRY_DIR",
+    "INERTIA_PER_KG",
+    "LINK_MASS_KG",
+    "MAX_CONTROL",
+    "N_FIT",
+    "N_RANGE",
+    "N_TEST",
+    "ORDERS",
+    "PATH_MODES",
+    "RESERVE_NM",
+    "OsimExport",
+    "block_groups",
+    "check_exportable",
+    "export_osim",
+    "fit_paths",
+    "mesh_files",
+]
 
 #: The muscles' largest control (activation; see export_osim).
 MAX_CONTROL = 10000.0
 #: Reserve actuators' optimal force [N·m].
 RESERVE_NM = 1e-4
-#: Block fits (B, F): samples over the joint ranges (fit, test), the orders tried in turn, the
-#: target largest moment-arm error on the test samples [mm].
-N_FIT, N_TEST = 4000, 2000
-ORDERS = (6, 8, 10, 12)
-ARM_TOL_MM = 0.001
 #: Samples of the joint ranges for the muscles' path length ranges (and the 32 corners).
 N_RANGE = 4000
 LINK_MASS_KG = 1e-6
@@ -169,170 +202,6 @@ def _offset_frame(frames: ET.Element, name: str, body_path: str, point, euler) -
     sub(f, "orientation", vec(euler))
 
 
-def _body_path(name: str) -> str:
-    return "/ground" if name == "ground" else f"/bodyset/{name}"
-
-
-def _path_points(t: Tendon) -> list[str]:
-    order: list[str] = []
-    for b in t.blocks:
-        order += [p for p in b.points if not order or p != order[-1]]
-    return order
-
-
-def _crossed(arms: np.ndarray, i: int) -> tuple[int, ...]:
-    return tuple(j for j in range(5) if np.abs(arms[:, i, j]).max() > 1e-12)
-
-
-def block_groups(pm: PathModel, t: Tendon) -> list[frozenset[int]]:
-    """Per block, the hinges its length depends on: those between the lowest and the highest
-    body its nodes sit on (hinge k joins body k and body k + 1 in the five-hinge chain)."""
-    body = {p.name: pm.thumb.body_index(p.body) for p in t.points}
-    skel = pm.thumb.skeleton
-    groups = []
-    for b in t.blocks:
-        names = [*b.points, *(x for x in (b.before, b.after, b.centre) if x), *(b.axis or ())]
-        idx = [body[n] for n in names]
-        if b.kind == "B":
-            assert b.joint is not None
-            idx.append(pm.thumb.body_index(skel.joint(b.joint).parent))
-        groups.append(frozenset(range(min(idx), max(idx))))
-    return groups
-
-
-#: Version of the fit cache's format (bump on a change of its JSON layout).
-FIT_CACHE_VERSION = 2
-
-
-def _fit_key(pm: PathModel, seed: int) -> str:
-    """Hash of everything a fit depends on: the fitting code, its settings, the skeleton's
-    axes and ranges and every tendon's points and blocks (a moved point refits)."""
-    import dataclasses
-    import hashlib
-    import json
-
-    skel = pm.thumb.skeleton
-    here = Path(__file__).resolve().parent
-    parts = [
-        FIT_CACHE_VERSION,
-        hashlib.sha256(b"".join((here / f).read_bytes() for f in ("polyfit.py", "osim.py", "lepton.py"))).hexdigest(),
-        seed, N_FIT, N_TEST, ORDERS, ARM_TOL_MM,
-        [(j.name, j.point.tolist(), j.direction.tolist(), list(j.range)) for j in skel.joints],
-        skel.mp_axis_order, skel.cmc_type,
-        [(t.name, [(p.name, p.body, p.position.tolist()) for p in t.points],
-          [dataclasses.asdict(b) for b in t.blocks]) for t in pm.tendons],
-    ]  # fmt: skip
-    return hashlib.sha256(json.dumps(parts, default=str).encode()).hexdigest()[:24]
-
-
-def _fit_cache_file(key: str) -> Path | None:
-    """The fit cache file, or None when the cache directory may not be trusted."""
-    from ..kernel.build import trusted_cache_dir
-
-    directory, why = trusted_cache_dir()
-    return None if why else directory / "osim-fits" / f"{key}.json"
-
-
-def _read_fits(f: Path) -> dict[str, PolyFit] | None:
-    import json
-
-    from ..kernel.build import untrusted
-
-    try:
-        if untrusted(f):
-            return None
-        d = json.loads(f.read_text())
-        return {
-            name: PolyFit(tuple(int(c) for c in v["coordinates"]), int(v["order"]),
-                          np.array(v["coefficients"], dtype=float), float(v["length_rms_mm"]),
-                          float(v["arm_max_mm"]), float(v["arm_rms_mm"]))
-            for name, v in d.items()
-        }  # fmt: skip
-    except (OSError, ValueError, KeyError, TypeError):
-        return None  # missing or broken: fit again
-
-
-def _write_fits(f: Path, fits: dict[str, PolyFit]) -> None:
-    import json
-
-    from ..atomic import write_text
-
-    doc = {
-        name: {"coordinates": list(v.coordinates), "order": v.order,
-               "coefficients": v.coefficients.tolist(), "length_rms_mm": v.length_rms_mm,
-               "arm_max_mm": v.arm_max_mm, "arm_rms_mm": v.arm_rms_mm}
-        for name, v in fits.items()
-    }  # fmt: skip
-    try:
-        f.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-        write_text(f, json.dumps(doc))
-    except OSError:
-        pass  # an unwritable cache only costs the fit next time
-
-
-def fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, dict[int, PolyFit]]:
-    """The polynomials of the blocks with no exact form (B, F: :func:`.lepton.exact_block`),
-    muscle -> block -> fit, from the cache (JSON keyed by :func:`_fit_key`, never unpickled)
-    when they were fitted before."""
-    f = _fit_cache_file(_fit_key(pm, seed))
-    cached = _read_fits(f) if f is not None else None
-    if cached is None:
-        cached = _fit_paths(pm, seed=seed)
-        if f is not None:
-            _write_fits(f, cached)
-    out: dict[str, dict[int, PolyFit]] = {}
-    for key, fit in cached.items():
-        name, k = key.rsplit(":", 1)
-        out.setdefault(name, {})[int(k)] = fit
-    return out
-
-
-def _fit_paths(pm: PathModel, *, seed: int = 0) -> dict[str, PolyFit]:
-    """Fits keyed ``muscle:block``: each B/F block alone, over the hinges it crosses, the
-    orders :data:`ORDERS` in turn until the largest moment-arm error on the test postures is
-    at most :data:`ARM_TOL_MM`."""
-    from ..paths import compile_paths
-    from .lepton import exact_block
-    from .strands import single_block
-
-    skel = pm.thumb.skeleton
-    rng = np.random.default_rng(seed)
-    q_fit = rng.uniform(skel.lower, skel.upper, size=(N_FIT, 5))
-    q_test = rng.uniform(skel.lower, skel.upper, size=(N_TEST, 5))
-    fits = {}
-    for t in pm.tendons:
-        if all(b.kind == "A" for b in t.blocks):
-            continue
-        for k in range(len(t.blocks)):
-            if exact_block(pm.thumb, t, k, "x") is not None:
-                continue
-            one = compile_paths(pm.thumb, [single_block(t, k)])
-            lf, af = moment_arms_batch(one, q_fit)
-            lt, at = moment_arms_batch(one, q_test)
-            coords = _crossed(af, 0)
-            groups = block_groups(one, one.tendons[0])
-            best = None
-            for order in ORDERS:
-                f = fit_length(
-                    q_fit, lf[:, 0], af[:, 0], q_test, lt[:, 0], at[:, 0], coords, order, groups
-                )
-                if best is None or f.arm_max_mm < best.arm_max_mm:
-                    best = f
-                if f.arm_max_mm <= ARM_TOL_MM:
-                    break
-            assert best is not None
-            fits[f"{t.name}:{k}"] = best
-    return fits
-
-
-#: How muscles with B, E, F or W blocks are written: ``function`` (FunctionBasedPath of a
-#: closed-form expression, :mod:`.lepton`: fivelink's moment arms, exact or to the B/F fits'
-#: error, but OpenSim applies the tension as generalized forces, so its JointReaction omits
-#: their joint compression) or ``points`` (GeometryPath through the control points:
-#: compression included, moment arms those of straight segments).
-PATH_MODES = ("function", "points")
-
-
 def _stl(vertices: np.ndarray, faces: np.ndarray) -> bytes:
     import struct
 
@@ -407,7 +276,7 @@ def export_osim(
         for t in pm.tendons
         if paths == "function" and any(b.kind not in GEOMETRY_BLOCKS for b in t.blocks)
     ]
-    wraps = _wrap_objects(pm, [t for t in pm.tendons if t not in function])
+    wraps = wrap_objects(pm, [t for t in pm.tendons if t not in function])
     fits = fit_paths(pm, seed=seed) if function else {}
     exprs = {t.name: length_expression(pm.thumb, t, fits.get(t.name, {})) for t in function}
     params: dict[str, MuscleParameters] = {}
@@ -471,7 +340,7 @@ def export_osim(
             wset = sub(b, "WrapObjectSet", name="wrapobjectset")
             wobjs = sub(wset, "objects")
             for w in wraps[name]:
-                _write_wrap(wobjs, w)
+                write_wrap(wobjs, w)
             sub(wset, "groups")
         sub(b, "mass", repr(mass))
         sub(b, "mass_center", "0 0 0")
@@ -497,8 +366,8 @@ def export_osim(
         sub(c, "range", vec(j.range))
         sub(c, "clamped", "false")
         frames = sub(pj, "frames")
-        _offset_frame(frames, f"{j.parent}_offset", _body_path(j.parent), j.point, e)
-        _offset_frame(frames, f"{j.child}_offset", _body_path(j.child), j.point, e)
+        _offset_frame(frames, f"{j.parent}_offset", body_path(j.parent), j.point, e)
+        _offset_frame(frames, f"{j.child}_offset", body_path(j.child), j.point, e)
     sub(jointset, "groups")
     forceset = sub(model, "ForceSet", name="forceset")
     fobjs = sub(forceset, "objects")
@@ -514,48 +383,10 @@ def export_osim(
         sub(act, "min_control", "0")
         sub(act, "max_control", repr(MAX_CONTROL))
         if t.name in exprs:
-            text, used, _how = exprs[t.name]
-            path = sub(act, "FunctionBasedPath", name="path")
-            sub(
-                path,
-                "coordinate_paths",
-                " ".join(f"/jointset/{joint_of[JOINT_NAMES[c]]}/{JOINT_NAMES[c]}" for c in used),
-            )
-            lf = sub(path, "length_function")
-            fn = sub(lf, "ExpressionBasedFunction")
-            head_, _, defs = text.partition("; ")
-            sub(fn, "expression", f"{_num_text(extra)}+{head_}" + (f"; {defs}" if defs else ""))
-            sub(fn, "variables", " ".join(JOINT_NAMES[c] for c in used))
+            write_function_path(act, exprs[t.name], extra, joint_of)
         else:
             straight.append(t.name)
-            path = sub(act, "GeometryPath", name="path")
-            pps = sub(path, "PathPointSet")
-            pobjs = sub(pps, "objects")
-            order = _path_points(t)
-            first = 1 if extra > 0.0 else 0  # path point index of order[0]
-            if extra > 0.0:
-                p0, p1 = t.point(order[0]), t.point(order[1])
-                d = p0.position - p1.position
-                pp = sub(pobjs, "PathPoint", name=f"{t.name}_unmodelled")
-                sub(pp, "socket_parent_frame", _body_path(p0.body))
-                sub(pp, "location", vec(p0.position + extra * d / np.linalg.norm(d)))
-            for k, pname in enumerate(order):
-                p = t.point(pname)
-                pp = sub(pobjs, "PathPoint", name=f"{t.name}_{k}_{pname}")
-                sub(pp, "socket_parent_frame", _body_path(p.body))
-                sub(pp, "location", vec(p.position))
-            sub(pps, "groups")
-            mine = [w for ws in wraps.values() for w in ws if w.muscle == t.name]
-            if mine:
-                pws = sub(path, "PathWrapSet")
-                pwobjs = sub(pws, "objects")
-                for w in sorted(mine, key=lambda w: w.block):
-                    i = first + order.index(t.blocks[w.block].points[0]) + 1  # 1-based
-                    pw = sub(pwobjs, "PathWrap", name=f"{w.name}_pathwrap")
-                    sub(pw, "wrap_object", w.name)
-                    sub(pw, "method", "hybrid")
-                    sub(pw, "range", f"{i} {i + 1}")
-                sub(pws, "groups")
+            write_geometry_path(act, t, extra, wraps)
         if mp is not None:
             sub(act, "max_isometric_force", repr(mp.max_isometric_force_n))
             sub(act, "optimal_fiber_length", repr(mp.optimal_fiber_length_m))
@@ -594,90 +425,6 @@ def export_osim(
         params,
         f_max,
     )
-
-
-#: Blocks an OpenSim GeometryPath holds exactly: A (path points), W (WrapCylinder with a
-#: quadrant), S (WrapSphere).
-GEOMETRY_BLOCKS = ("A", "W", "S")
-#: A WrapCylinder's length, in radii beyond the axial extent of its tendon's two points.
-CYLINDER_MARGIN_RADII = 4.0
-
-
-@dataclass(frozen=True)
-class _Wrap:
-    """A wrap object for block ``block`` of ``muscle``: on ``body``, its frame (origin [m],
-    body-fixed X-Y-Z angles [rad]: z the cylinder axis, x the wrapped side), radius and
-    length [m]."""
-
-    muscle: str
-    block: int
-    name: str
-    kind: str  # WrapCylinder | WrapSphere
-    body: str
-    origin: np.ndarray
-    euler: tuple[float, float, float]
-    radius: float
-    length: float
-
-
-def _euler_of(r: np.ndarray) -> tuple[float, float, float]:
-    """Body-fixed X-Y-Z angles of the rotation matrix ``r`` (columns: the frame's axes)."""
-    b = math.asin(max(-1.0, min(1.0, r[0, 2])))
-    return math.atan2(-r[1, 2], r[2, 2]), b, math.atan2(-r[0, 1], r[0, 0])
-
-
-def _wrap_objects(pm: PathModel, tendons) -> dict[str, list[_Wrap]]:
-    """Body -> the wrap objects of the W and S blocks of ``tendons`` (geometry paths). A W
-    block's cylinder: its axis from the block's first to its second axis point (fivelink's
-    tendon turns about it in the right-hand sense), the quadrant +x toward the middle of the
-    wrap at the reference posture (as the MJCF export's side site)."""
-    out: dict[str, list[_Wrap]] = {}
-    for t in tendons:
-        for k, b in enumerate(t.blocks):
-            if b.kind not in "WS":
-                continue
-            assert b.radius is not None
-            name = f"{t.name}_wrap{k + 1}"
-            if b.kind == "S":
-                assert b.centre is not None
-                c = t.point(b.centre)
-                w = _Wrap(t.name, k, name, "WrapSphere", c.body, c.position, (0.0, 0.0, 0.0),
-                          b.radius, 0.0)  # fmt: skip
-            else:
-                assert b.axis is not None
-                c0, c1 = (t.point(n) for n in b.axis)
-                u = (c1.position - c0.position) / np.linalg.norm(c1.position - c0.position)
-                mid = 0.5 * (c0.position + c1.position)
-
-                def normal(name, mid=mid, u=u, t=t):
-                    v = t.point(name).position - mid
-                    return v - v.dot(u) * u
-
-                a, e = normal(b.points[0]), normal(b.points[1])
-                phi = math.atan2(float(np.cross(a, e).dot(u)), float(a.dot(e))) % (2 * math.pi)
-                xa = a / np.linalg.norm(a)
-                side = math.cos(phi / 2) * xa + math.sin(phi / 2) * np.cross(u, xa)
-                frame = np.column_stack([side, np.cross(u, side), u])
-                reach = max(abs(float((t.point(n).position - mid) @ u)) for n in b.points)
-                length = 2 * (reach + CYLINDER_MARGIN_RADII * b.radius)
-                w = _Wrap(t.name, k, name, "WrapCylinder", c0.body, mid, _euler_of(frame),
-                          b.radius, length)  # fmt: skip
-            out.setdefault(w.body, []).append(w)
-    return out
-
-
-def _write_wrap(parent: ET.Element, w: _Wrap) -> None:
-    e = sub(parent, w.kind, name=w.name)
-    sub(e, "xyz_body_rotation", vec(w.euler))
-    sub(e, "translation", vec(w.origin))
-    sub(e, "quadrant", "+x" if w.kind == "WrapCylinder" else "all")
-    sub(e, "radius", repr(float(w.radius)))
-    if w.kind == "WrapCylinder":
-        sub(e, "length", repr(float(w.length)))
-
-
-def _num_text(v: float) -> str:
-    return repr(float(v)) if v >= 0 else f"({float(v)!r})"
 
 
 def _length_ranges(pm: PathModel, seed: int = 0) -> dict[str, tuple[float, float]]:

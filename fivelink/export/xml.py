@@ -1,4 +1,5 @@
-"""The few XML helpers the OpenSim files share: a child with text, a vector, a document."""
+"""The few XML helpers the OpenSim files share: a child with text, a vector, a body's
+component path, a document."""
 
 from __future__ import annotations
 
@@ -16,6 +17,11 @@ def sub(parent: ET.Element, tag: str, text: str | None = None, **attrib) -> ET.E
     if text is not None:
         e.text = text
     return e
+
+
+def body_path(name: str) -> str:
+    """The OpenSim component path of body ``name`` (``ground`` or one of the body set)."""
+    return "/ground" if name == "ground" else f"/bodyset/{name}"
 
 
 def document(root: ET.Element) -> str:
