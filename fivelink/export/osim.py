@@ -45,7 +45,6 @@ The model:
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +62,7 @@ from .osim_muscles import ACTUATOR_MODES, MuscleParameters, muscle_parameters
 from .osim_paths import (
     CYLINDER_MARGIN_RADII,
     PATH_MODES,
+    euler_of,
     geometry_path,
     wrap_objects,
     write_function_path,
@@ -192,11 +192,7 @@ def _euler_xyz(z: np.ndarray) -> tuple[float, float, float]:
     x = ref - ref.dot(z) * z
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
-    r = np.column_stack([x, y, z])
-    b = math.asin(max(-1.0, min(1.0, r[0, 2])))
-    a = math.atan2(-r[1, 2], r[2, 2])
-    c = math.atan2(-r[0, 1], r[0, 0])
-    return a, b, c
+    return euler_of(np.column_stack([x, y, z]))
 
 
 def _offset_frame(frames: ET.Element, name: str, body_path: str, point, euler) -> None:

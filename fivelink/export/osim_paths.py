@@ -78,7 +78,7 @@ class _WrapObjects:
         frame = np.column_stack([c.side, np.cross(c.axis, c.side), c.axis])
         length = 2 * (c.reach + CYLINDER_MARGIN_RADII * c.radius)
         return Wrap(self.muscle, self.block, self.name, "WrapCylinder", c.body, c.centre,
-                    _euler_of(frame), "+x", c.radius, (("length", length),))  # fmt: skip
+                    euler_of(frame), "+x", c.radius, (("length", length),))  # fmt: skip
 
     def sphere(self, s: Sphere) -> Wrap:
         """A WrapSphere (all quadrants: a free obstacle)."""
@@ -86,7 +86,7 @@ class _WrapObjects:
                     (0.0, 0.0, 0.0), "all", s.radius)  # fmt: skip
 
 
-def _euler_of(r: np.ndarray) -> tuple[float, float, float]:
+def euler_of(r: np.ndarray) -> tuple[float, float, float]:
     """Body-fixed X-Y-Z angles of the rotation matrix ``r`` (columns: the frame's axes)."""
     b = math.asin(max(-1.0, min(1.0, r[0, 2])))
     return math.atan2(-r[1, 2], r[2, 2]), b, math.atan2(-r[0, 1], r[0, 0])
