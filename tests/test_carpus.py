@@ -246,10 +246,11 @@ def test_the_batched_contact_equals_the_pairs_one_by_one(model):
 
 def test_the_readme_table_is_the_measured_one(model):
     """`carpus paper --markdown`: the parameter check and each run against the paper."""
-    from fivelink.cli.carpus import _markdown
+    from fivelink.report.carpus import paper_markdown
 
     s = simulate(model, posture="neutral", gravity="palmar", ligaments=False, t_end=0.05)
-    text = _markdown(model, [("2 neutral, palmar", s, (1.41, 1.45), "stays")])
+    runs = [("2 neutral, palmar", s, (1.41, 1.45), "stays")]
+    text = paper_markdown(parameter_check(model), model.mass, runs)
     lines = text.splitlines()
     assert lines[0].startswith("| experiment |") and lines[2].startswith("| 1: net force")
     assert lines[3].startswith("| 2: neutral, palmar, 0.05 s | ")
