@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import os
 import statistics
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +28,9 @@ from fivelink.cmc import build_cmc_model, experiments, simulate
 from fivelink.cmc import sim as cmc_sim
 from fivelink.cmc.sim import ramp
 from fivelink.tissue.contact import contact_wrench
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import best_of_us  # noqa: E402  (benchmarks/timing.py)
 
 t0 = time.perf_counter()
 model = build_cmc_model()
@@ -58,10 +63,8 @@ active = model._active
 
 
 def per_call(fn, n: int) -> float:
-    t = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return (time.perf_counter() - t) / n
+    """The mean wall time [s] of ``n`` calls of ``fn`` (no warm-up call)."""
+    return best_of_us(fn, n, rounds=1, warmup=0) * 1e-6
 
 
 one = per_call(lambda: model.contact(start.rotation, start.position), 500)

@@ -30,6 +30,7 @@ import blocks  # noqa: E402  (tools/blocks.py: the docs' generated blocks)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_opensim import trajectory  # noqa: E402  (the same 1,001 frames)
+from timing import best_of_us  # noqa: E402  (benchmarks/timing.py)
 
 POSTURES = ("key-pinch", "screwdriver", "tip-pinch", "wide-grasp")
 LOAD_N = 10.0
@@ -37,13 +38,9 @@ REPEAT = 5  # timing: the best of this many passes over the frames
 
 
 def _best(fn) -> float:
-    """The best wall time of ``REPEAT`` calls [s]."""
-    best = float("inf")
-    for _ in range(REPEAT):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    """The best wall time of ``REPEAT`` single calls [s] (no warm-up call: the first of them
+    is one)."""
+    return best_of_us(fn, 1, rounds=REPEAT, warmup=0) * 1e-6
 
 
 def timings(pm, m, d, qs) -> dict[str, float]:

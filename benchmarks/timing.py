@@ -23,9 +23,11 @@ def median_us(fn: Callable[[], object], calls: int, warmup: int = 1) -> float:
     return statistics.median(times) * 1e6
 
 
-def best_of_us(fn: Callable[[], object], repeat: int, rounds: int = 3) -> float:
-    """Best of ``rounds`` mean wall times [us] of ``repeat`` calls, after one warm-up call."""
-    fn()
+def best_of_us(fn: Callable[[], object], repeat: int, rounds: int = 3, warmup: int = 1) -> float:
+    """Best of ``rounds`` mean wall times [us] of ``repeat`` calls, after ``warmup`` calls
+    (``rounds=1``: the mean of ``repeat`` calls; ``repeat=1``: the best single call)."""
+    for _ in range(warmup):
+        fn()
     out = []
     for _ in range(rounds):
         t0 = time.perf_counter()
