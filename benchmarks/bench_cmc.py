@@ -15,6 +15,7 @@ figure has its baseline from the same run:
 
 from __future__ import annotations
 
+import contextlib
 import os
 import statistics
 import sys
@@ -32,32 +33,41 @@ from fivelink.tissue.contact import contact_wrench
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import best_of_us  # noqa: E402  (benchmarks/timing.py)
 
+
+@contextlib.contextmanager
+def _env(name: str, value: str):
+    """The environment variable ``name`` set to ``value`` inside the block, restored after
+    (unset if it was)."""
+    saved = os.environ.get(name)
+    os.environ[name] = value
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ[name]
+        else:
+            os.environ[name] = saved
+
+
 t0 = time.perf_counter()
 model = build_cmc_model()
 t1 = time.perf_counter()
 cmc_sim._start(model)
 t2 = time.perf_counter()
-saved = os.environ.get("FIVELINK_CACHE_DIR")
-with tempfile.TemporaryDirectory() as d:
-    os.environ["FIVELINK_CACHE_DIR"] = d
+with tempfile.TemporaryDirectory() as d, _env("FIVELINK_CACHE_DIR", d):
     cmc_sim._STARTS.clear()
     cmc_sim.equilibrium_start(model)  # computes and stores
     cmc_sim._STARTS.clear()
     t3 = time.perf_counter()
     cmc_sim.equilibrium_start(model)  # loads
     t4 = time.perf_counter()
-if saved is None:
-    del os.environ["FIVELINK_CACHE_DIR"]
-else:
-    os.environ["FIVELINK_CACHE_DIR"] = saved
 epl = {"EPL": ramp(0.1, 3.3)}
 walls = []
 for _ in range(3):
     s = simulate(model, epl, t_end=0.5)
     walls.append(s.wall_s)
-os.environ["FIVELINK_CMC_NUMPY"] = "1"
-slow = simulate(model, epl, t_end=0.5)
-del os.environ["FIVELINK_CMC_NUMPY"]
+with _env("FIVELINK_CMC_NUMPY", "1"):
+    slow = simulate(model, epl, t_end=0.5)
 start = cmc_sim.equilibrium_start(model)
 active = model._active
 
@@ -81,15 +91,10 @@ r = experiments.rom(model)
 axes = experiments.fixed_axes(model, r["_sims"])
 t7 = time.perf_counter()
 jobs = [{m: (0.0, 1 / 0.3, 1.0) for m in g} for g in model.data["rom"]["groups"].values()]
-saved_threads = os.environ.get("FIVELINK_THREADS")
-os.environ["FIVELINK_THREADS"] = "1"
-t8 = time.perf_counter()
-experiments.run_all(model, jobs)
-t9 = time.perf_counter()
-if saved_threads is None:
-    del os.environ["FIVELINK_THREADS"]
-else:
-    os.environ["FIVELINK_THREADS"] = saved_threads
+with _env("FIVELINK_THREADS", "1"):
+    t8 = time.perf_counter()
+    experiments.run_all(model, jobs)
+    t9 = time.perf_counter()
 
 
 def loop_errors(path, u, point):  # the fixed-axis errors before vectorising (baseline)
