@@ -1,6 +1,7 @@
 """Presenting outcomes: text tables (``text``), JSON and CSV (``export``), the what-if columns
-(``whatif``), the comparison with the paper (``compare``) and figures (``plots``, matplotlib
-imported on first use)."""
+(``whatif``), the comparison with the paper (``compare``), figures (``plots``, matplotlib
+imported on first use), and the soft-tissue models' tables and figures (``cmc``, ``carpus``:
+imported by their commands, not here)."""
 
 from __future__ import annotations
 
