@@ -331,3 +331,38 @@ def test_a_solve_registers_and_imports_only_what_it_needs():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
+#: What a warm ``fivelink solve key-pinch`` (compile and parse caches filled) does not import:
+#: the TOML parser and the key-suggestion matcher (its data files come from the parse cache),
+#: the comparison with the paper, numpy.polynomial (the F block's quadrature, used only when
+#: the kernel is built), tempfile (only a cache write needs it).
+NOT_IN_A_WARM_SOLVE = (
+    "tomllib",
+    "difflib",
+    "tempfile",
+    "numpy.polynomial",
+    "fivelink.report.compare",
+)
+
+
+def test_a_warm_solve_imports_no_parser_and_no_presentation_it_does_not_print():
+    """The cold CLI's imports (issue 27: ``fivelink solve key-pinch`` <= 0.25 s): a run in a
+    fresh process, with the caches an earlier run filled, imports none of
+    ``NOT_IN_A_WARM_SOLVE`` and gives the same forces."""
+    code = (
+        "import sys, io, json, contextlib\n"
+        "from fivelink.cli import main\n"
+        "out = io.StringIO()\n"
+        "with contextlib.redirect_stdout(out):\n"
+        "    assert main(['solve', 'key-pinch', '--json']) == 0\n"
+        f"print(sorted(m for m in {NOT_IN_A_WARM_SOLVE!r} if m in sys.modules))\n"
+        "print(json.loads(out.getvalue())['muscles'])\n"
+    )
+    first, again = (
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        for _ in range(2)  # the first fills the caches (if no other test did)
+    )
+    assert first.returncode == 0 and again.returncode == 0, first.stderr + again.stderr
+    assert again.stdout.splitlines()[-2] == "[]", again.stdout
+    assert again.stdout.splitlines()[-1] == first.stdout.splitlines()[-1]
+
+

@@ -5,6 +5,7 @@ weighted straight strands for MuJoCo): its shape changes with the joint angles."
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -22,8 +23,15 @@ from .registry import BlockKind, register
 F_MAX_TANGENT_ANGLE = math.radians(75.0)
 
 
-#: Gauss-Legendre nodes for the length of the F arc.
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
+#: Gauss-Legendre points of the F arc's length quadrature.
+GL_POINTS = 16
+
+
+@functools.cache
+def _gauss_legendre() -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of the ``GL_POINTS``-point Gauss-Legendre rule on [-1, 1] (computed
+    on first use: ``numpy.polynomial`` is not imported by a solve from the compiled kernel)."""
+    return np.polynomial.legendre.leggauss(GL_POINTS)
 
 
 def _f_coefficients(before, s, e, after):
@@ -62,7 +70,7 @@ def length_f(before: ca.SX, s: ca.SX, e: ca.SX, after: ca.SX) -> tuple[ca.SX, ca
     """
     c, _x, a1, a2, coef_a, coef_b, m1 = _f_coefficients(before, s, e, after)
     total = 0
-    for xi, wi in zip(_GL_X, _GL_W, strict=True):
+    for xi, wi in zip(*_gauss_legendre(), strict=True):
         xx = 0.5 * c * (xi + 1.0)
         dy = 4 * coef_a * xx**3 + 2 * coef_b * xx + m1
         total = total + wi * ca.sqrt(1 + ca.dot(dy, dy))

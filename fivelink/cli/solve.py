@@ -6,17 +6,6 @@ from __future__ import annotations
 import sys
 
 from ..exceptions import InvalidValue
-from ..report import (
-    compare_paper,
-    format_comparison,
-    format_report,
-    format_result,
-    format_scenarios,
-    result_to_csv,
-    result_to_dict,
-    study_to_csv,
-    study_to_dict,
-)
 from ..schemas import emit
 from .args import (
     add_data_options,
@@ -39,6 +28,16 @@ def cmd_solve(args) -> int:
         from .study import cmd_solve_motion
 
         return cmd_solve_motion(args)
+    # each command imports only the presentation it prints (a solve not the paper's tables)
+    from ..report import (
+        format_result,
+        format_scenarios,
+        result_to_csv,
+        result_to_dict,
+        study_to_csv,
+        study_to_dict,
+    )
+
     study, posture, load = one_posture(args, "solve")
     if len(study.scenarios) > 1:
         if args.json:
@@ -59,6 +58,8 @@ def cmd_solve(args) -> int:
 
 
 def cmd_report(args) -> int:
+    from ..report import format_report, format_scenarios, study_to_csv, study_to_dict
+
     skeleton = skeleton_of(args)
     load = parse_load(args.load)
     study = run_study(args, skeleton, sorted_postures(args, skeleton), load)
@@ -74,6 +75,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    from ..report import compare_paper, format_comparison
+
     skeleton = skeleton_of(args)
     load = parse_load(args.load)
     if load <= 0:

@@ -4,9 +4,7 @@ errors name the file and the key, and the lookup of shipped data files by name."
 from __future__ import annotations
 
 import builtins
-import difflib
 import math
-import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -15,6 +13,7 @@ import numpy as np
 
 from ..exceptions import DataFileError, UnknownName
 from ..resources import data_dir
+from . import tomlcache
 
 UNIT_TOL = 1e-4  #: a direction whose norm differs from 1 by more than this is an error
 #: Largest distance of any point from the trapezium origin [mm]: the forearm origins of the
@@ -23,16 +22,31 @@ MAX_POINT_MM = 400.0
 
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file, reporting syntax errors as :class:`DataFileError`."""
+    """Parse a TOML file, reporting a missing, unreadable or malformed file as
+    :class:`DataFileError`. A file parsed before is read from the trusted cache of parsed
+    documents (:mod:`fivelink.io.tomlcache`, keyed by the file's bytes)."""
     try:
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            data = fh.read()
     except FileNotFoundError:
         raise DataFileError(path, "file not found") from None
     except IsADirectoryError:
         raise DataFileError(path, "is a directory, expected a .toml file") from None
     except PermissionError:
         raise DataFileError(path, "cannot be read (permission denied)") from None
+    doc = tomlcache.load(data)
+    if doc is None:
+        doc = _parse(path, data)
+        tomlcache.store(data, doc)
+    return doc
+
+
+def _parse(path: Path, data: bytes) -> dict[str, Any]:
+    """The TOML document of a file's bytes (what ``tomllib.load`` gives)."""
+    import tomllib  # only for a file not in the cache
+
+    try:
+        return tomllib.loads(data.decode())
     except UnicodeDecodeError as exc:
         raise DataFileError(path, f"is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
@@ -158,6 +172,8 @@ def check_keys(data: Mapping[str, Any], spec: Mapping[str, Any], path: Path, pre
     for key, value in data.items():
         sub = spec.get(key, spec.get("*", _ANY))
         if sub is _ANY:
+            import difflib  # only for the error's suggestion
+
             valid = sorted(k for k in spec if k != "*")
             near = difflib.get_close_matches(key, valid, n=1)
             hint = f" (did you mean '{near[0]}'?)" if near else ""
