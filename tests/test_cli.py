@@ -366,3 +366,23 @@ def test_a_warm_solve_imports_no_parser_and_no_presentation_it_does_not_print():
     assert again.stdout.splitlines()[-1] == first.stdout.splitlines()[-1]
 
 
+
+
+def test_the_command_line_shortens_openblas_idle_spin_only_in_a_fresh_process():
+    """``fivelink.cli`` sets ``OPENBLAS_THREAD_TIMEOUT`` before numpy starts OpenBLAS (its idle
+    threads spun ~0.1 s of a core through a cold command), keeps a user's value, and leaves
+    a process that had imported numpy alone."""
+    import os
+
+    from fivelink.cli import OPENBLAS_THREAD_TIMEOUT
+
+    probe = "import os, fivelink.cli; print(os.environ.get('OPENBLAS_THREAD_TIMEOUT'))"
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    for code, extra, expected in (
+        (probe, {}, OPENBLAS_THREAD_TIMEOUT),
+        (probe, {"OPENBLAS_THREAD_TIMEOUT": "25"}, "25"),
+        ("import numpy; " + probe, {}, "None"),
+    ):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env={**env, **extra}, check=True).stdout  # fmt: skip
+        assert out.strip() == expected, (code, extra)

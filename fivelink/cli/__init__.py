@@ -12,9 +12,20 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ..exceptions import FivelinkError
-from ..version import __version__
-from .args import Parser, parse_angles, parse_load, parse_without
+#: OpenBLAS's idle worker threads busy-wait 2**THREAD_TIMEOUT cycles before they sleep; the
+#: default, 28 (~0.1 s), keeps the second core spinning through most of a cold command
+#: (measured: 90 ms of CPU in a 0.2 s ``fivelink solve``; 50 ms of its wall time when another
+#: program holds the other core). 20 (~0.4 ms of spinning) keeps the threads and how work is
+#: split among them, so every number is the same; only an idle thread sleeps sooner. Set
+#: before numpy starts OpenBLAS (in a process that has not imported numpy yet); a value the
+#: user set is kept.
+OPENBLAS_THREAD_TIMEOUT = "20"
+if "numpy" not in sys.modules:
+    os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", OPENBLAS_THREAD_TIMEOUT)
+
+from ..exceptions import FivelinkError  # noqa: E402  (after the OpenBLAS setting)
+from ..version import __version__  # noqa: E402
+from .args import Parser, parse_angles, parse_load, parse_without  # noqa: E402
 
 #: Command groups (modules of this package), in the order of ``fivelink --help``, with the
 #: commands each registers (``tests/test_cli.py`` holds this table to what they register).
