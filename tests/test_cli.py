@@ -334,8 +334,10 @@ def test_a_solve_registers_and_imports_only_what_it_needs():
 #: What a warm ``fivelink solve key-pinch`` (compile and parse caches filled) does not import:
 #: the TOML parser and the key-suggestion matcher (its data files come from the parse cache),
 #: the comparison with the paper, numpy.polynomial (the F block's quadrature, used only when
-#: the kernel is built), tempfile (only a cache write needs it).
+#: the kernel is built), tempfile (only a cache write needs it), OpenSSL (the keys are hashed
+#: by fivelink.digest).
 NOT_IN_A_WARM_SOLVE = (
+    "_hashlib",
     "tomllib",
     "difflib",
     "tempfile",

@@ -147,3 +147,16 @@ def test_a_failing_write_only_costs_the_parse_and_leaves_no_temporary(cache, tmp
     f.write_text('name = "X"\n')
     assert read_toml(f) == {"name": "X"}
     assert list((cache / tomlcache.SUBDIR).iterdir()) == []
+
+
+def test_the_caches_digest_is_hashlibs_sha256():
+    import hashlib
+
+    from fivelink.digest import sha256
+
+    for data in (b"", b"abc", bytes(range(256)) * 100):
+        assert sha256(data).hexdigest() == hashlib.sha256(data).hexdigest()
+    h = sha256()
+    h.update(b"ab")
+    h.update(b"c")
+    assert h.hexdigest() == hashlib.sha256(b"abc").hexdigest()

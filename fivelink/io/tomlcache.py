@@ -23,7 +23,6 @@ time. Bounded: the directory keeps the :data:`MAX_ENTRIES` entries written last.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import time
@@ -31,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cachedir import cache_dir, trusted_cache_dir, untrusted
+from ..digest import sha256
 
 #: Bumped when what an entry holds changes (older entries are then never read).
 FORMAT = 1
@@ -63,7 +63,7 @@ def directory() -> Path | None:
 
 def entry_key(data: bytes) -> str:
     """The entry name of a file's bytes."""
-    return hashlib.sha256(b"fivelink-toml-%d\0" % FORMAT + data).hexdigest()[:40]
+    return sha256(b"fivelink-toml-%d\0" % FORMAT + data).hexdigest()[:40]
 
 
 def load(data: bytes) -> dict[str, Any] | None:

@@ -13,7 +13,6 @@ same numbers, more slowly; that is said once on stderr.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 import shutil
 import sys
@@ -25,6 +24,7 @@ from pathlib import Path
 from ..cachedir import cache_dir as cache_dir
 from ..cachedir import trusted_cache_dir as trusted_cache_dir
 from ..cachedir import untrusted as untrusted
+from ..digest import sha256
 from ..exceptions import FivelinkError
 from .config import config_header
 
@@ -77,11 +77,11 @@ def library_key(structure_key: str, cc: str) -> str:
             " ".join(CFLAGS),
         ]
     )
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
+    return sha256(text.encode()).hexdigest()[:24]
 
 
 def _sha(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return sha256(path.read_bytes()).hexdigest()
 
 
 def _load_verified(lib: Path, symbols: tuple[str, ...]) -> ctypes.CDLL | None:

@@ -12,7 +12,6 @@ compile cache.
 from __future__ import annotations
 
 import functools
-import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..blocks import BLOCK_KINDS, tendon_nodes
+from ..digest import sha256
 from ..model import ThumbModel
 from ..spec import N_ANGLES, SURFACE_NAMES, Load, Tendon
 
@@ -108,7 +108,7 @@ class Layout:
                 ),
             )
         )
-        return hashlib.sha256(text.encode()).hexdigest()[:20]
+        return sha256(text.encode()).hexdigest()[:20]
 
     def view(self, out: np.ndarray, name: str) -> np.ndarray:
         """One output of a flat output vector (or of a batch, rows = samples; a
