@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,7 +32,10 @@ from .reactions import JointReaction, joint_reactions, reactions_from
 from .solution import Solution
 from .solvers import SOLVERS, kernel_solution, solve
 from .solvers.exact import solved_status
-from .spec import PCSA_SETS, Posture, Skeleton, Tendon, Transfer
+from .spec import PCSA_SETS, Posture, Skeleton, Tendon
+
+if TYPE_CHECKING:
+    from .spec_whatif import Transfer
 
 # --------------------------------------------------------------------------- scenarios
 

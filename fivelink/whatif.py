@@ -8,21 +8,26 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .blocks import BLOCK_KINDS, STRAIGHT
 from .exceptions import InvalidValue, UnknownName
-from .io.transfers import recipient_tail
 from .model import axis_rotation
-from .spec import JOINT_NAMES, PCSA_SETS, Block, Skeleton, Tendon, Transfer
+from .spec import JOINT_NAMES, PCSA_SETS, Block, Skeleton, Tendon
 from .units import DEG, MM
+
+if TYPE_CHECKING:  # a plain solve imports this module but makes no transfer
+    from .spec_whatif import Transfer
 
 # --------------------------------------------------------------------------- transfers
 
 
 def transferred_tendon(transfer: Transfer, tendons: Sequence[Tendon]) -> Tendon:
     """The new muscle-tendon unit: donor points, then the recipient's path from ``join_at``."""
+    from .io.transfers import recipient_tail
+
     rec = next(t for t in tendons if t.name == transfer.recipient)
     tail = recipient_tail(rec, transfer.join_at, transfer.path)
     lead = Block(kind=STRAIGHT, points=(*(p.name for p in transfer.points), transfer.join_at))

@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..exceptions import UnknownName
-from ..spec import Palsy
 from .toml import Table, read_toml
+
+if TYPE_CHECKING:  # made by the reader below, on first use
+    from ..spec_whatif import Palsy
 
 PALSY_FILE = Path(__file__).resolve().parent.parent / "data" / "palsies.toml"
 
 
 def palsies(path: Path = PALSY_FILE) -> dict[str, Palsy]:
     """The shipped presets: low-median, ulnar, radial (errors name the file and key)."""
+    from ..spec_whatif import Palsy
+
     root = Table(path, read_toml(path))
     out = {}
     for name in root.data:

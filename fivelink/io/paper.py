@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..spec import SURFACE_NAMES, PaperValues
+from ..spec import SURFACE_NAMES
 from .toml import Table, read_toml
+
+if TYPE_CHECKING:  # made by the reader below, on first use
+    from ..spec_whatif import PaperValues
 
 PAPER_FILE = Path(__file__).resolve().parent.parent / "data" / "paper.toml"
 
@@ -17,6 +21,8 @@ def _row(t: Table, key: str, n: int) -> tuple[float, ...]:
 
 def load_paper(path: Path = PAPER_FILE) -> PaperValues:
     """Read the paper's Tables 1-3, claims and the EMG recruitment it cites."""
+    from ..spec_whatif import PaperValues
+
     root = Table(path, read_toml(path))
     postures = root.str_list("postures")
     n = len(postures)

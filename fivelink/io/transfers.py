@@ -5,19 +5,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..blocks import BLOCK_KINDS
 from ..exceptions import DataFileError
-from ..spec import BODY_NAMES, TENDON_PCSA_SETS, Block, ControlPoint, Tendon, Transfer
+from ..spec import BODY_NAMES, TENDON_PCSA_SETS, Block, ControlPoint, Tendon
 from ..units import CM2, MM
 from .capacity import add_capacity_pcsa
 from .datakeys import TRANSFER
 from .toml import Table, available, check_keys, read_toml, resolve
 
+if TYPE_CHECKING:  # made by the reader below, on first use
+    from ..spec_whatif import Transfer
+
 
 def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
     """Read a transfer file, or a shipped one by name (``transfers/<name>.toml``); errors
     name the file and key."""
+    from ..spec_whatif import Transfer
+
     path = Path(path)
     if not path.suffix and not path.exists():
         path = resolve("transfers", str(path)) if str(path) in available("transfers") else path

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..io import load_paper
-from ..spec import PaperValues
+from ..spec_whatif import PaperValues
 from ..study import Outcome
 from ..units import N_MM
 from .export import muscle_table

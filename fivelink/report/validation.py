@@ -19,7 +19,8 @@ import numpy as np
 
 from ..io.toml import Table, read_toml
 from ..paths import PathModel, lengths_and_moment_arms
-from ..spec import PaperValues, Posture
+from ..spec import Posture
+from ..spec_whatif import PaperValues
 from ..study import Outcome
 from ..units import DEG, MM
 from .export import muscle_table
