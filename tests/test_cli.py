@@ -311,6 +311,11 @@ def test_the_command_table_is_what_the_groups_register():
         sub = parser.add_subparsers(dest="command", parser_class=Parser)
         cli._group(group).register(sub)
         assert tuple(sub.choices) == commands, group
+        one_by_one = getattr(cli._group(group), "COMMANDS", None)  # registered one at a time
+        assert one_by_one is None or tuple(one_by_one) == commands, group
+    parser = cli.build_parser()
+    parser.parse_args(["solve", "key-pinch"])
+    assert tuple(parser._sub.choices) == ("solve",)  # a command line registers its command
     full = cli.build_parser().add_groups(cli.GROUPS)
     assert "compare-paper" in full.format_help() and "carpus" in full.format_help()
 

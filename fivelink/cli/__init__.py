@@ -56,33 +56,48 @@ def __getattr__(name: str):
 
 class _CommandParser(Parser):
     """The top-level parser. Registering every command's options costs more than a solve,
-    so it registers only the group of the command on the command line (every group for
-    ``--help``, no command or an unknown one, so that the help and the error list them all)."""
+    so it registers only the command on the command line (its group's, when the group does
+    not register its commands one by one: a ``COMMANDS`` table of the group's module); every
+    group for ``--help``, no command or an unknown one, so that the help and the error list
+    them all."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.add_argument("--version", action="version", version=f"fivelink {__version__}")
         self._sub = self.add_subparsers(dest="command", required=True, parser_class=Parser)
-        self._registered: set[str] = set()
+        self._registered: set[str] = set()  # commands
 
-    def add_groups(self, groups) -> _CommandParser:
+    def add_groups(self, groups, command: str | None = None) -> _CommandParser:
+        """Register the commands of ``groups`` (only ``command`` where the group allows)."""
         for g in groups:
-            if g not in self._registered:
-                _group(g).register(self._sub)
-                self._registered.add(g)
+            one_by_one = getattr(_group(g), "COMMANDS", None)
+            if one_by_one is None:
+                if not self._registered.issuperset(GROUPS[g]):
+                    _group(g).register(self._sub)
+                    self._registered.update(GROUPS[g])
+                continue
+            for name, add in one_by_one.items():
+                if name not in self._registered and command in (None, name):
+                    add(self._sub)
+                    self._registered.add(name)
         return self
 
-    def _groups_for(self, argv: Sequence[str]) -> tuple[str, ...]:
+    def _command_for(self, argv: Sequence[str]) -> tuple[str, str] | None:
+        """(group, command) of the command line, or None (help, no command, an unknown one)."""
         first = next((a for a in argv if not a.startswith("-")), None)
         if first is not None and not any(a in ("-h", "--help") for a in argv[: argv.index(first)]):
             for g, commands in GROUPS.items():
                 if first in commands:
-                    return (g,)
-        return tuple(GROUPS)
+                    return g, first
+        return None
 
     def parse_known_args(self, args=None, namespace=None):
         argv = list(sys.argv[1:] if args is None else args)
-        self.add_groups(self._groups_for(argv))
+        found = self._command_for(argv)
+        if found is None:
+            self.add_groups(GROUPS)
+        else:
+            self.add_groups((found[0],), command=found[1])
         return super().parse_known_args(argv, namespace)
 
     def format_help(self) -> str:

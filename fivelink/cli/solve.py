@@ -102,8 +102,7 @@ def cmd_compare(args) -> int:
     return 0
 
 
-def register(sub) -> None:
-    """Add the solving commands to the subparsers ``sub``."""
+def _register_solve(sub) -> None:
     p = sub.add_parser("solve", help="muscle forces [N] and joint reactions of one posture")
     add_data_options(p)
     add_posture_options(p, required=True)
@@ -119,6 +118,9 @@ def register(sub) -> None:
                    help="with --motion: per-frame results, .sto, .csv or .zarr (Dataset)")  # fmt: skip
     p.add_argument("--force", action="store_true", help="replace an existing -o file")
     p.set_defaults(func=cmd_solve)
+
+
+def _register_report(sub) -> None:
     p = sub.add_parser("report", help="Tables 1-3 of the paper for the four postures")
     add_data_options(p)
     add_solve_options(p)
@@ -126,6 +128,9 @@ def register(sub) -> None:
     fmt.add_argument("--json", action="store_true", help="print JSON (every scenario and posture)")
     fmt.add_argument("--csv", action="store_true", help="print long-format CSV")
     p.set_defaults(func=cmd_report)
+
+
+def _register_compare(sub) -> None:
     p = sub.add_parser(
         "compare-paper", help="our Tables 1-3 next to the paper's, with the recruitment check"
     )
@@ -135,3 +140,18 @@ def register(sub) -> None:
         "--markdown", action="store_true", help="print the validation table as Markdown (the docs')"
     )
     p.set_defaults(func=cmd_compare)
+
+
+#: Each command's registration: a command line registers only its own command (the solve
+#: group's three parsers cost 1.7 ms, ``solve``'s alone 0.7 ms).
+COMMANDS = {
+    "solve": _register_solve,
+    "report": _register_report,
+    "compare-paper": _register_compare,
+}
+
+
+def register(sub) -> None:
+    """Add the solving commands to the subparsers ``sub``."""
+    for add in COMMANDS.values():
+        add(sub)
