@@ -3,11 +3,13 @@ checkout, at the top of the repository."""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
 
 
+@functools.cache  # the package does not move while it runs
 def data_dir(kind: str) -> Path:
     """Directory of shipped data files of a kind: ``postures``, ``tendons`` or ``models``."""
     for candidate in (_PKG / "_data" / kind, _PKG.parent / kind):

@@ -29,17 +29,10 @@ def cmd_solve(args) -> int:
 
         return cmd_solve_motion(args)
     # each command imports only the presentation it prints (a solve not the paper's tables)
-    from ..report import (
-        format_result,
-        format_scenarios,
-        result_to_csv,
-        result_to_dict,
-        study_to_csv,
-        study_to_dict,
-    )
-
     study, posture, load = one_posture(args, "solve")
     if len(study.scenarios) > 1:
+        from ..report import format_scenarios, study_to_csv, study_to_dict
+
         if args.json:
             emit("study", study_to_dict(study))
         elif args.csv:
@@ -48,6 +41,8 @@ def cmd_solve(args) -> int:
             print(format_scenarios(study, load))
         return 0
     res = study.of(-1)[posture.name].raise_for_status()
+    from ..report import format_result, result_to_csv, result_to_dict
+
     if args.json:
         emit("solve", result_to_dict(res))
     elif args.csv:

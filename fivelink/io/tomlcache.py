@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..cachedir import cache_dir, trusted_cache_dir, untrusted
+from ..cachedir import trusted_cache_dir, untrusted
 from ..digest import sha256
 
 #: Bumped when what an entry holds changes (older entries are then never read).
@@ -41,14 +41,18 @@ MAX_ENTRIES = 512
 STALE_TMP_S = 3600.0
 SUBDIR = "toml"
 
-#: Cache directory -> its ``toml`` subdirectory, or None when it may not be used.
-_checked: dict[Path, Path | None] = {}
+#: The variables :func:`~fivelink.cachedir.cache_dir` reads -> the cache's ``toml``
+#: subdirectory, or None when it may not be used (checked once per process and directory).
+_checked: dict[tuple[str | None, ...], Path | None] = {}
+_ENV = ("FIVELINK_CACHE_DIR", "XDG_CACHE_HOME", "HOME")
 
 
 def directory() -> Path | None:
     """The trusted directory of the entries (created private when missing), or None."""
-    base = cache_dir()
-    if base not in _checked:
+    key = tuple(os.environ.get(v) for v in _ENV)
+    if key[0] and not os.path.isabs(key[0]):  # a relative $FIVELINK_CACHE_DIR: from the cwd
+        key += (os.getcwd(),)
+    if key not in _checked:
         sub: Path | None = None
         with contextlib.suppress(OSError):
             top, why = trusted_cache_dir()
@@ -57,8 +61,8 @@ def directory() -> Path | None:
                 sub.mkdir(mode=0o700, exist_ok=True)
                 if untrusted(sub, directory=True) is not None:
                     sub = None
-        _checked[base] = sub
-    return _checked[base]
+        _checked[key] = sub
+    return _checked[key]
 
 
 def entry_key(data: bytes) -> str:
