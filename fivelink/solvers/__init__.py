@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 
-from ..activeset import refine
 from ..exceptions import SolverFailed
 from ..problem import ScaledQP, StressProblem
 from ..solution import Solution
@@ -50,6 +49,8 @@ def solve(problem: StressProblem, solver: str = SOLVERS[0]) -> Solution:
         InfeasibleLoad: no admissible forces balance the load.
         SolverFailed: the backend did not converge or its answer fails the checks.
     """
+    from ..activeset import refine  # the kernel's solve (kernel_solution) refines nothing
+
     if not problem.criterion.quadratic:  # a criterion that is no QP solves itself
         return problem.criterion.solve(problem, solve, check_feasible)
     backend = get_backend(solver)
@@ -144,6 +145,8 @@ def fallback_solve(qp: ScaledQP) -> tuple[np.ndarray, str, str, float]:
     """(x [N], backend, status, wall time [s]) from the first installed backend of
     ``FALLBACK_BACKENDS`` whose answer, made exact on its active set, balances a QP known to
     be feasible within ``residual_tolerance``; SolverFailed if none does."""
+    from ..activeset import refine
+
     for name in FALLBACK_BACKENDS:
         if BACKENDS[name].available():
             try:
