@@ -396,3 +396,26 @@ def test_the_command_line_shortens_openblas_idle_spin_only_in_a_fresh_process():
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              env={**env, **extra}, check=True).stdout  # fmt: skip
         assert out.strip() == expected, (code, extra)
+
+
+def test_the_entry_point_still_flushes_and_runs_exit_handlers():
+    """``entry`` freezes the objects before the exit (the interpreter's last collection over
+    them cost 14 ms of a cold solve): the output is still flushed whole, atexit handlers
+    still run, and the exit code is main's."""
+    code = (
+        "import atexit, sys\n"
+        "atexit.register(lambda: print('exit handler ran'))\n"
+        "sys.argv = ['fivelink', *sys.argv[1:]]\n"
+        "from fivelink.cli import entry\n"
+        "entry()\n"
+    )
+    ok = subprocess.run([sys.executable, "-c", code, "solve", "key-pinch", "--csv"],
+                        capture_output=True, text=True)  # fmt: skip
+    plain = subprocess.run([sys.executable, "-m", "fivelink", "solve", "key-pinch", "--csv"],
+                           capture_output=True, text=True)  # fmt: skip
+    assert ok.returncode == 0 and ok.stdout.endswith("exit handler ran\n"), ok.stderr
+    assert ok.stdout.removesuffix("exit handler ran\n") == plain.stdout != ""
+    bad = subprocess.run([sys.executable, "-c", code, "solve", "nope"], capture_output=True,
+                         text=True)  # fmt: skip
+    assert bad.returncode == 1 and bad.stdout == "exit handler ran\n"
+    assert bad.stderr.startswith("fivelink: error:") and bad.stderr.count("\n") == 1
