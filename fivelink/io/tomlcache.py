@@ -54,7 +54,8 @@ def directory() -> Path | None:
         key += (os.getcwd(),)
     if key not in _checked:
         sub: Path | None = None
-        with contextlib.suppress(OSError):
+        # no usable cache (unwritable, or no home directory to put it in): parse every time
+        with contextlib.suppress(OSError, RuntimeError):
             top, why = trusted_cache_dir()
             if why is None:
                 sub = top / SUBDIR
