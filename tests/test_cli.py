@@ -336,6 +336,8 @@ def test_a_solve_registers_and_imports_only_what_it_needs():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
 #: What a warm ``fivelink solve key-pinch`` (compile and parse caches filled) does not import:
 #: the TOML parser and the key-suggestion matcher (its data files come from the parse cache),
 #: the comparison with the paper, numpy.polynomial (the F block's quadrature, used only when
@@ -374,8 +376,6 @@ def test_a_warm_solve_imports_no_parser_and_no_presentation_it_does_not_print():
     assert first.returncode == 0 and again.returncode == 0, first.stderr + again.stderr
     assert again.stdout.splitlines()[-2] == "[]", again.stdout
     assert again.stdout.splitlines()[-1] == first.stdout.splitlines()[-1]
-
-
 
 
 def test_the_command_line_shortens_openblas_idle_spin_only_in_a_fresh_process():

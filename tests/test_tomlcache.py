@@ -135,8 +135,7 @@ def test_the_cache_keeps_the_entries_written_last(cache, tmp_path, monkeypatch):
     assert kept == {'{"i":2}', '{"i":3}', '{"i":4}'}
 
 
-def test_a_failing_write_only_costs_the_parse_and_leaves_no_temporary(cache, tmp_path,
-                                                                      monkeypatch):
+def test_a_failing_write_only_costs_the_parse_and_leaves_no_temporary(cache, tmp_path, monkeypatch):
     import errno
 
     def full(*_a, **_k):
