@@ -343,9 +343,10 @@ def test_a_solve_registers_and_imports_only_what_it_needs():
 #: the comparison with the paper, numpy.polynomial (the F block's quadrature, used only when
 #: the kernel is built), tempfile (only a cache write needs it), OpenSSL (the keys are hashed
 #: by fivelink.digest), the what-if and reference data objects (no palsy, transfer or paper),
-#: the active-set refinement (the kernel's answer is exact on its active set).
+#: the active-set refinement (the kernel's answer is exact on its active set), the CSV writer.
 NOT_IN_A_WARM_SOLVE = (
     "_hashlib",
+    "csv",
     "fivelink.activeset",
     "fivelink.spec_whatif",
     "tomllib",

@@ -3,7 +3,6 @@ provenance of every input) and a long-format CSV."""
 
 from __future__ import annotations
 
-import csv
 import io as _io
 
 import numpy as np
@@ -133,6 +132,8 @@ def study_to_dict(study: Study) -> dict:
 
 def study_to_csv(study: Study) -> str:
     """Long-format CSV of a study: scenario, posture, load, then the columns of ``result_to_csv``."""
+    import csv  # only the CSV output needs it
+
     buf = _io.StringIO()
     w = csv.writer(buf)
     w.writerow(["scenario", "posture", "load_N", "section", "name", "quantity", "value", "unit"])
@@ -148,6 +149,8 @@ def study_to_csv(study: Study) -> str:
 
 def result_to_csv(outcome: Outcome) -> str:
     """Long-format CSV: section, name, quantity, value, unit (provenance rows first)."""
+    import csv
+
     doc = result_to_dict(outcome)
     buf = _io.StringIO()
     w = csv.writer(buf)
