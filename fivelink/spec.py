@@ -363,3 +363,16 @@ class Posture:
     def q(self) -> np.ndarray:
         """Angles [rad] in ``JOINT_NAMES`` order."""
         return np.array([self.angles[j] for j in JOINT_NAMES])
+
+
+#: Names that moved to :mod:`fivelink.spec_whatif` (a plain solve creates none of them), still
+#: importable from here.
+_MOVED = ("Palsy", "Transfer", "PaperValues")
+
+
+def __getattr__(name: str):
+    if name in _MOVED:
+        from . import spec_whatif
+
+        return getattr(spec_whatif, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

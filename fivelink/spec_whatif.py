@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from .spec import ControlPoint
+if TYPE_CHECKING:  # annotation only: fivelink.spec gives these classes on first use
+    from .spec import ControlPoint
 
 
 @dataclass(frozen=True)
