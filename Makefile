@@ -8,10 +8,16 @@ $(BIN)/fivelink: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
+	$(MAKE) bytecode
 	touch $(BIN)/fivelink
 
-.PHONY: docs report test lint bench bench-opensim bench-mujoco bench-study golden notebook
-report: $(BIN)/fivelink
+# The package's bytecode, as a wheel install writes it (an editable install under
+# PYTHONDONTWRITEBYTECODE=1 would otherwise compile every module of every cold command).
+bytecode:
+	$(BIN)/python -m compileall -q fivelink
+
+.PHONY: bytecode docs report test lint bench bench-opensim bench-mujoco bench-study golden notebook
+report: $(BIN)/fivelink bytecode
 	$(BIN)/fivelink report
 
 test: $(BIN)/fivelink

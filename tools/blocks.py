@@ -1,7 +1,8 @@
 """Generated blocks in the docs: ``<!-- NAME -->`` ... ``<!-- /NAME -->`` in README.md or a page
 under docs/. The commands that measure a figure write it here (never typed by hand):
 
-    python tools/blocks.py NAME -- COMMAND [ARGS...]   # the command's stdout into block NAME
+    python tools/blocks.py NAME -- COMMAND [ARGS...]         # the command's stdout (Markdown)
+    python tools/blocks.py NAME --code -- COMMAND [ARGS...]  # the same as a code block (text)
 
 Each block lives in exactly one file; the file is rewritten atomically (a temporary file renamed
 over it), with the date of the run in the block's first line comment-free footer.
@@ -54,12 +55,15 @@ def write(name: str, body: str, stamp: bool = True) -> Path:
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) < 3 or argv[1] != "--":
-        raise SystemExit("usage: python tools/blocks.py NAME -- COMMAND [ARGS...]")
-    run = subprocess.run(argv[2:], capture_output=True, text=True, cwd=ROOT)
+    code = len(argv) > 1 and argv[1] == "--code"
+    rest = [argv[0], *argv[2:]] if code else argv
+    if len(rest) < 3 or rest[1] != "--":
+        raise SystemExit("usage: python tools/blocks.py NAME [--code] -- COMMAND [ARGS...]")
+    run = subprocess.run(rest[2:], capture_output=True, text=True, cwd=ROOT)
     if run.returncode != 0:
-        raise SystemExit(f"error: {' '.join(argv[2:])} failed: {run.stderr.strip()[-400:]}")
-    print(f"wrote block {argv[0]} in {write(argv[0], run.stdout).relative_to(ROOT)}")
+        raise SystemExit(f"error: {' '.join(rest[2:])} failed: {run.stderr.strip()[-400:]}")
+    body = f"```\n{run.stdout.strip(chr(10))}\n```" if code else run.stdout
+    print(f"wrote block {rest[0]} in {write(rest[0], body).relative_to(ROOT)}")
     return 0
 
 
