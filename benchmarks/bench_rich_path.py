@@ -12,7 +12,9 @@
 CPU time (user + sys) of the cold runs is printed too: on a shared machine the wall time
 includes waiting for a core, and ``uptime``'s load says how busy it was. The cold runs use a
 bytecode cache in a temporary ``PYTHONPYCACHEPREFIX`` (as an installed package has its .pyc
-files); the last row compiles every module, as with ``PYTHONDONTWRITEBYTECODE=1``.
+files, as ``make bytecode`` writes them for the checkout); the last row has no bytecode at all
+(``PYTHONDONTWRITEBYTECODE=1`` and an empty cache prefix: every module compiled, the standard
+library's too).
 """
 
 from __future__ import annotations
@@ -57,13 +59,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as prefix:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = prefix
+        # no bytecode anywhere: an empty cache prefix that nothing may write to
         no_pyc = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-        no_pyc.pop("PYTHONPYCACHEPREFIX", None)
+        no_pyc["PYTHONPYCACHEPREFIX"] = tempfile.mkdtemp(dir=prefix)
         for label, cmd, e in (
             ("python -c pass", [py, "-c", "pass"], env),
             ('python -c "import numpy"', [py, "-c", "import numpy"], env),
             ("fivelink solve key-pinch (target <= 0.25 s)", solve, env),
-            ("  the same, compiling every module", solve, no_pyc),
+            ("  the same, no bytecode at all", solve, no_pyc),
         ):
             wall, cpu = cold(cmd, args.cold, e)
             print(f"{label:44s} {wall:9.3f} {cpu:8.3f}")
