@@ -320,7 +320,7 @@ def solve_posture(
             "without": sc.without,
             "pcsa_scale": sc.pcsa_scale,
             "allow_out_of_range": allow_out_of_range,
-            "criterion": sc.criterion,
+            "criterion": sc.settings.crit,
             "provenance": sc.provenance(),
         }
         return _solve_with_extras(paths, posture, sc, load_n, solver, kwargs)

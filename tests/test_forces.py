@@ -113,3 +113,32 @@ def test_a_scenario_is_a_label_model_edits_and_settings():
         dataclasses.replace(sc, pcsa_scale={"FPB": 2.0})
     with pytest.raises(TypeError, match="unexpected keyword argument 'withot'"):
         Scenario(withot=("FPL",))
+
+
+def test_a_scenarios_criterion_object_reaches_the_contact_path(paths, task_postures):
+    # friction (and passive moments) solve under the scenario's criterion object itself, not
+    # a lookup of its name: an unregistered criterion works there as on the plain path
+    from fivelink.criteria.registry import CRITERIA
+
+    base = CRITERIA["squared-force"]
+
+    class Unregistered:
+        name, description, unit, quadratic = "unregistered", "squared force", base.unit, True
+
+        def weights(self, pcsa_cm2):
+            return base.weights(pcsa_cm2)
+
+        def value(self, forces, pcsa_cm2):
+            return base.value(forces, pcsa_cm2)
+
+        def gradient(self, forces, pcsa_cm2):
+            return base.gradient(forces, pcsa_cm2)
+
+        def solve(self, *args, **kwargs):
+            return base.solve(*args, **kwargs)
+
+    crit = Unregistered()
+    posture = task_postures["key-pinch"]
+    for extras in ({}, {"friction": 0.3}):
+        out = fl.solve_posture(paths, posture, scenario=Scenario("x", criterion=crit, **extras))
+        assert out.ok and out.solution.problem.criterion is crit
