@@ -543,7 +543,7 @@ def run_posture(
     return out.raise_for_status()
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64, typed=True)
 def _scenario_of(without, pcsa_scale, criterion, sigma_max, pcsa_set) -> Scenario:
     """The scenario of :func:`run_posture`'s options (made and validated once per options:
     a scenario is frozen, so calls with the same options share it)."""

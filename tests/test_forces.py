@@ -142,3 +142,14 @@ def test_a_scenarios_criterion_object_reaches_the_contact_path(paths, task_postu
     for extras in ({}, {"friction": 0.3}):
         out = fl.solve_posture(paths, posture, scenario=Scenario("x", criterion=crit, **extras))
         assert out.ok and out.solution.problem.criterion is crit
+
+
+def test_run_postures_shared_scenarios_keep_the_callers_options(paths, task_postures):
+    # run_posture shares one scenario per options (an lru_cache): equal options of another
+    # type (25 and 25.0) are not the same options, else one call's provenance depends on the
+    # calls before it
+    posture = task_postures["key-pinch"]
+    for value in (25, 25.0, 25, 25.0):
+        out = fl.run_posture(paths, posture, sigma_max=value)
+        got = out.solution.problem.provenance["sigma_max_N_per_cm2"]
+        assert type(got) is type(value)
