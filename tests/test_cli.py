@@ -130,6 +130,20 @@ def test_cli_import_is_light():
     assert proc.stdout.strip() == "[]"
 
 
+def test_the_report_packages_modules_are_its_attributes_when_lazy():
+    # report/__init__ imports its names on first use; its modules stay attributes of the
+    # package as the eager imports made them (fivelink.report.text.format_result)
+    code = (
+        "import sys, fivelink.report as r; "
+        "assert 'fivelink.report.text' not in sys.modules; "
+        "print([m.__name__ for m in (r.compare, r.export, r.tables, r.text, r.whatif)]); "
+        "print(r.text.format_result is r.format_result)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    names = [f"fivelink.report.{m}" for m in ("compare", "export", "tables", "text", "whatif")]
+    assert proc.stdout.split("\n")[:2] == [repr(names), "True"]
+
+
 SOLVE_KEYS = {
     "posture",
     "load_N",

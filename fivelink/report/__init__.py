@@ -46,7 +46,14 @@ _LAZY: dict[str, str] = {
 }
 
 
+#: The modules an eager ``import fivelink.report`` made attributes of the package (still
+#: attributes: imported on first use).
+_SUBMODULES = ("compare", "export", "tables", "text", "whatif")
+
+
 def __getattr__(name: str):
+    if name in _SUBMODULES:  # importing a submodule makes it an attribute of the package
+        return importlib.import_module(f".{name}", __name__)
     if name not in _LAZY:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
