@@ -113,3 +113,43 @@ def test_a_scenario_is_a_label_model_edits_and_settings():
         dataclasses.replace(sc, pcsa_scale={"FPB": 2.0})
     with pytest.raises(TypeError, match="unexpected keyword argument 'withot'"):
         Scenario(withot=("FPL",))
+
+
+def test_a_scenarios_criterion_object_reaches_the_contact_path(paths, task_postures):
+    # friction (and passive moments) solve under the scenario's criterion object itself, not
+    # a lookup of its name: an unregistered criterion works there as on the plain path
+    from fivelink.criteria.registry import CRITERIA
+
+    base = CRITERIA["squared-force"]
+
+    class Unregistered:
+        name, description, unit, quadratic = "unregistered", "squared force", base.unit, True
+
+        def weights(self, pcsa_cm2):
+            return base.weights(pcsa_cm2)
+
+        def value(self, forces, pcsa_cm2):
+            return base.value(forces, pcsa_cm2)
+
+        def gradient(self, forces, pcsa_cm2):
+            return base.gradient(forces, pcsa_cm2)
+
+        def solve(self, *args, **kwargs):
+            return base.solve(*args, **kwargs)
+
+    crit = Unregistered()
+    posture = task_postures["key-pinch"]
+    for extras in ({}, {"friction": 0.3}):
+        out = fl.solve_posture(paths, posture, scenario=Scenario("x", criterion=crit, **extras))
+        assert out.ok and out.solution.problem.criterion is crit
+
+
+def test_run_postures_shared_scenarios_keep_the_callers_options(paths, task_postures):
+    # run_posture shares one scenario per options (an lru_cache): equal options of another
+    # type (25 and 25.0) are not the same options, else one call's provenance depends on the
+    # calls before it
+    posture = task_postures["key-pinch"]
+    for value in (25, 25.0, 25, 25.0):
+        out = fl.run_posture(paths, posture, sigma_max=value)
+        got = out.solution.problem.provenance["sigma_max_N_per_cm2"]
+        assert type(got) is type(value)
