@@ -31,6 +31,9 @@ BODY_NAMES: tuple[str, ...] = (
     "proximal_phalanx",
     "distal_phalanx",
 )
+#: The bodies a task's load may be on: the kernel applies the load to the distal phalanx (its
+#: moments about every hinge proximal of it), as the paper's four tasks all load the pad.
+LOAD_BODIES: tuple[str, ...] = ("distal_phalanx",)
 #: The nine muscle-tendon units of the paper.
 MUSCLE_NAMES: tuple[str, ...] = ("FPL", "FPB", "EPL", "EPB", "OPP", "ADP", "APL", "APB", "FDI")
 #: CMC joint types.

@@ -279,3 +279,23 @@ def test_a_tendon_file_with_a_non_identifier_name_is_one_error_line(tmp_path):
     with pytest.raises(DataFileError, match="FPL-2.toml: tendon 'FPL-2': the name must be"):
         fl.load_tendons(d)
     assert main(["moment-arms", "key-pinch", "--tendons", str(d)]) == 1
+
+
+def test_a_load_on_a_body_the_kernel_does_not_load_is_an_error(tmp_path):
+    # the kernel applies the load to the distal phalanx: a load declared on another body is an
+    # error (it was solved as if on the distal phalanx), from a file and from the API
+    import dataclasses
+
+    from fivelink.exceptions import FivelinkError
+
+    src = (data_dir("postures") / "key-pinch.toml").read_text()
+    assert 'body = "distal_phalanx"' in src
+    bad = tmp_path / "p.toml"
+    bad.write_text(src.replace('body = "distal_phalanx"', 'body = "proximal_phalanx"'))
+    with pytest.raises(FivelinkError, match="'proximal_phalanx' is not one of distal_phalanx"):
+        fl.load_posture(str(bad))
+    pm = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
+    p = fl.load_posture("key-pinch")
+    moved = dataclasses.replace(p, load=dataclasses.replace(p.load, body="metacarpal"))
+    with pytest.raises(FivelinkError, match="a load on metacarpal is not modelled"):
+        fl.run_posture(pm, moved)

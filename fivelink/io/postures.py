@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..spec import BODY_NAMES, JOINT_NAMES, Load, Posture, Skeleton
+from ..spec import JOINT_NAMES, LOAD_BODIES, Load, Posture, Skeleton
 from ..units import DEG, MM
 from .datakeys import POSTURE
 from .skeleton import load_skeleton
@@ -59,7 +59,7 @@ def load_posture(
     load = None
     if root.has("load"):
         lt = root.table("load")
-        body = lt.str("body", BODY_NAMES)
+        body = lt.str("body", LOAD_BODIES)
         if lt.has("landmark"):
             skel = skeleton or load_skeleton()
             lname = lt.str("landmark")

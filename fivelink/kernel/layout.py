@@ -21,7 +21,7 @@ import numpy as np
 from ..blocks import BLOCK_KINDS, tendon_nodes
 from ..digest import sha256
 from ..model import ThumbModel
-from ..spec import N_ANGLES, SURFACE_NAMES, Load, Tendon
+from ..spec import LOAD_BODIES, N_ANGLES, SURFACE_NAMES, Load, Tendon
 
 #: Bumped whenever the generated function or the C kernel changes meaning.
 KERNEL_VERSION = "7"
@@ -142,7 +142,7 @@ POINTS_AT = SURFACES_AT + 6 * len(SURFACE_NAMES)  # then every tendon control po
 
 
 def make_layout(
-    thumb: ThumbModel, tendons: Sequence[Tendon], load_body: str = "distal_phalanx"
+    thumb: ThumbModel, tendons: Sequence[Tendon], load_body: str = LOAD_BODIES[0]
 ) -> Layout:
     """The layout of a model's kernel."""
     skel = thumb.skeleton
@@ -226,6 +226,13 @@ def pack_geometry(
     if load is None:
         parts += [np.zeros(3), np.zeros(3)]
     else:
+        if load.body not in LOAD_BODIES:
+            from ..exceptions import InvalidValue
+
+            raise InvalidValue(
+                f"a load on {load.body} is not modelled: the kernel applies the load to "
+                f"{', '.join(LOAD_BODIES)} (the pad)"
+            )
         parts += [load.point, load.direction]
     for s in SURFACE_NAMES:
         parts += [skel.surfaces[s].centre, skel.surfaces[s].normal]
