@@ -29,6 +29,11 @@ if TYPE_CHECKING:
     from .paths import PathModel
 
 
+#: Force settings whose per-model records (force variables, problem columns) a compiled model
+#: keeps at most; more distinct settings (a sweep) start the caches again.
+SETTINGS_CACHED = 256
+
+
 @dataclass(frozen=True)
 class ScaledQP:
     """``min sum h_i x_i^2  s.t.  R x = d, 0 <= x <= ub``, x [N], R [mm], d [N·mm]; h from the
@@ -197,12 +202,15 @@ class ForceModel(NamedTuple):
             return cls._build(paths, settings, pcsa)
         key = settings.key()
         cache = paths._force_models
-        if key not in cache:
-            fm = cls._build(paths, settings, None)
-            for a in fm:
+        hit = cache.get(key)
+        if hit is None:
+            hit = cls._build(paths, settings, None)
+            for a in hit:
                 a.flags.writeable = False
-            cache[key] = fm
-        return cache[key]
+            if len(cache) >= SETTINGS_CACHED:  # a sweep over many settings: start again
+                cache.clear()
+            cache[key] = hit
+        return hit
 
     @classmethod
     def _build(cls, paths: PathModel, settings: ForceSettings, pcsa) -> ForceModel:

@@ -22,6 +22,7 @@ import numpy as np
 from .criteria import Criterion, SquaredStress, objective
 from .exceptions import InvalidValue
 from .forces import (
+    SETTINGS_CACHED,
     ForceModel,
     ForceSettings,
     ScaledQP,
@@ -312,6 +313,8 @@ def problem_columns(pm: PathModel, settings: ForceSettings) -> ProblemColumns:
     if hit is None:
         forces = ForceModel.of(pm, settings)
         keep = forces.keep
+        if len(cache) >= SETTINGS_CACHED:  # a sweep over many settings: start again
+            cache.clear()
         hit = cache[key] = ProblemColumns(
             tuple(n for n, k in zip(pm.names, keep.tolist(), strict=True) if k),
             tuple(n for n, k in zip(pm.names, keep.tolist(), strict=True) if not k),
