@@ -227,9 +227,10 @@ def checked_inputs(
     load = check_load(load_n)
     ForceModel.of(pm, settings)  # names the model's muscles when settings name another
     if q is None:
-        return posture.q, load, False
+        return posture.q_readonly, load, False
     angles = np.asarray(q, dtype=float)
-    overridden = not np.array_equal(angles, posture.q)
+    # the posture's own values (NaN never equal), as np.array_equal says, in a tenth its time
+    overridden = angles.ndim != 1 or tuple(angles.tolist()) != posture.q_values
     if check_angles:
         check_q(pm.thumb.skeleton, angles, allow_out_of_range=allow_out_of_range)
     return angles, load, overridden
@@ -255,7 +256,7 @@ def problem_at(
     # a read-only posture map is the problem's own (the kernel's record of this call): its
     # views are the problem's arrays; a writeable one is copied from
     private = not out.vector.flags.writeable
-    arms = out.moment_arms.T  # (n_dof, m) [m]
+    arms = out.arms_by_dof  # (n_dof, m) [m]
     if keep is not None:
         arms = arms[:, keep]
     lengths = out.lengths if keep is None else out.lengths[keep]

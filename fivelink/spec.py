@@ -364,8 +364,21 @@ class Posture:
 
     @property
     def q(self) -> np.ndarray:
-        """Angles [rad] in ``JOINT_NAMES`` order."""
-        return np.array([self.angles[j] for j in JOINT_NAMES])
+        """Angles [rad] in ``JOINT_NAMES`` order (a new array: the caller's to change)."""
+        return self.q_readonly.copy()
+
+    @cached_property
+    def q_readonly(self) -> np.ndarray:
+        """:attr:`q` as one read-only array shared by every caller (made once: a problem at
+        the posture's own angles keeps it without a copy)."""
+        q = np.array([self.angles[j] for j in JOINT_NAMES])
+        q.flags.writeable = False
+        return q
+
+    @cached_property
+    def q_values(self) -> tuple[float, ...]:
+        """:attr:`q` as Python floats (made once), to compare other angles with."""
+        return tuple(self.q_readonly.tolist())
 
 
 #: Names that moved to :mod:`fivelink.spec_whatif` (a plain solve creates none of them), still

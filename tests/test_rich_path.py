@@ -115,6 +115,41 @@ def test_outcomes_are_their_own_and_read_only(paths, task_postures):
         first.solution.problem.lengths[0] = 0.0
 
 
+@pytest.mark.parametrize(
+    "change",
+    ["none", "copy", "one angle", "-0.0 for 0.0", "nan", "short", "batch", "scalar"],
+)
+def test_angles_overridden_as_array_equal_says(paths, task_postures, change):
+    # the provenance's angles_overridden compares the posture's own values without
+    # np.array_equal (a tenth its time): the same verdict for every kind of q
+    from fivelink.forces import ForceSettings
+    from fivelink.problem import checked_inputs
+
+    posture = task_postures["key-pinch"]
+    q = {
+        "none": None,
+        "copy": posture.q,
+        "one angle": posture.q + np.array([0, 0, 1e-15, 0, 0]),
+        "-0.0 for 0.0": np.where(posture.q == 0, -0.0, posture.q),
+        "nan": np.where(np.arange(5) == 1, np.nan, posture.q),
+        "short": posture.q[:4],
+        "batch": posture.q[None],
+        "scalar": np.float64(posture.q[0]),
+    }[change]
+    _, _, overridden = checked_inputs(paths, posture, q, 10.0, ForceSettings(), check_angles=False)
+    assert overridden is (q is not None and not np.array_equal(q, posture.q))
+
+
+def test_a_postures_angles_are_shared_read_only_and_copied_for_the_caller(task_postures):
+    posture = task_postures["key-pinch"]
+    shared = posture.q_readonly
+    assert shared is posture.q_readonly and not shared.flags.writeable
+    mine = posture.q
+    mine[0] += 1.0  # the caller's copy: the posture keeps its angles
+    assert posture.q[0] == shared[0] != mine[0]
+    assert posture.q_values == tuple(shared.tolist())
+
+
 def test_rich_path_from_threads(paths, task_postures):
     # each thread has its own kernel buffers: results equal the single-threaded ones
     names = list(task_postures)

@@ -123,6 +123,13 @@ class Layout:
             return block
         return block.reshape(*out.shape[:-1], *shape).swapaxes(-1, -2)
 
+    def stored(self, out: np.ndarray, name: str) -> np.ndarray:
+        """One output as the kernel stores it: a 2-D output (a, b) in its memory order
+        (..., b, a), the transpose of :meth:`block`'s, without swapping axes."""
+        start, stop, shape = self._views[name]
+        block = out[..., start:stop]
+        return block if shape is None else block.reshape(*out.shape[:-1], *shape)
+
     @functools.cached_property
     def _views(self) -> dict[str, tuple[int, int, tuple[int, ...] | None]]:
         """name -> (start, stop, stored shape of a 2-D output or None), made once."""

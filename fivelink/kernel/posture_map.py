@@ -112,6 +112,12 @@ class PostureMap:
         return self._get("moment_arm")
 
     @property
+    def arms_by_dof(self) -> np.ndarray:
+        """:attr:`moment_arms` as rows of DOFs (..., n_dof, m) [m] (the kernel's order: a
+        view without a transpose; the problem's R)."""
+        return self.layout.stored(self.vector, "moment_arm")
+
+    @property
     def margins(self) -> np.ndarray:
         return self._get("margin")
 
@@ -172,7 +178,7 @@ class PostureMap:
     def equilibrium(self, load_n) -> Equilibrium:
         """R [mm] (..., n_dof, m) and d [N·mm] (..., n_dof) under load magnitudes [N]: the
         one place where the scaled units are made from kernel outputs."""
-        return scaled_equilibrium(self.moment_arms.swapaxes(-1, -2), self.tau(load_n))
+        return scaled_equilibrium(self.arms_by_dof, self.tau(load_n))
 
 
 class Geometry:
