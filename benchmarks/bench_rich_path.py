@@ -6,7 +6,8 @@
    cache (median of N runs; target <= 0.25 s), next to ``python -c pass`` and
    ``python -c "import numpy"`` (the floor any fivelink command pays).
 2. The rich path: ``fivelink.run_posture`` (problem, solution, reactions as objects; median of
-   N warm calls; target <= 100 us), next to the kernel's own single call
+   N warm calls; target <= 100 us; at the posture's angles, then at other angles every call),
+   next to the kernel's own single call
    (``posture_solver(...)(q, load)``: evaluation, QP and reactions in one C call).
 
 CPU time (user + sys) of the cold runs is printed too: on a shared machine the wall time
@@ -71,6 +72,8 @@ def main() -> None:
             wall, cpu = cold(cmd, args.cold, e)
             print(f"{label:44s} {wall:9.3f} {cpu:8.3f}")
 
+    import numpy as np
+
     import fivelink as fl
 
     pm = fl.compile_paths(fl.build_thumb_model(fl.load_skeleton()), fl.load_tendons())
@@ -78,9 +81,13 @@ def main() -> None:
     single = fl.posture_solver(pm, posture=posture)
     kernel = median_us(lambda: single(posture.q, 10.0), args.calls, warmup=50)
     rich = median_us(lambda: fl.run_posture(pm, posture), args.calls, warmup=50)
+    # other angles every call (within 0.02 rad of the posture's: inside the joint ranges)
+    others = iter(posture.q + np.random.default_rng(0).normal(0.0, 0.02, (args.calls + 50, 5)))
+    moved = median_us(lambda: fl.run_posture(pm, posture, q=next(others)), args.calls, warmup=50)
     print(f"\n{f'warm calls (median of {args.calls})':44s} {'[us]':>9s} {'ratio':>8s}")
     print(f"{'kernel single call (baseline)':44s} {kernel:9.1f} {1.0:8.1f}")
     print(f"{'run_posture (target <= 100 us)':44s} {rich:9.1f} {rich / kernel:8.1f}")
+    print(f"{'  the same, other angles every call':44s} {moved:9.1f} {moved / kernel:8.1f}")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
