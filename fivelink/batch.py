@@ -286,8 +286,11 @@ def posture_solver(
             raise InvalidValue("the batch solver needs a posture with a [load] table, or load=")
         load = posture.load
     if not fs.crit.quadratic:
+        from .criteria import CRITERIA
+
+        quadratic = ", ".join(n for n, c in CRITERIA.items() if c.quadratic)
         raise InvalidValue(
-            f"the batch kernel solves quadratic criteria (squared-stress, squared-force); "
+            f"the batch kernel solves quadratic criteria ({quadratic}); "
             f"'{fs.crit.name}' goes through fivelink.solve one posture at a time"
         )
     threads = None if threads is None else check_threads(threads)

@@ -147,7 +147,7 @@ def check_load(load_n: SupportsFloat | str) -> float:
         raise InvalidValue(f"load must be a finite, non-negative number of newtons, got {load_n}")
     if value > MAX_LOAD_N:
         raise InvalidValue(
-            f"load {value:g} N exceeds {MAX_LOAD_N:g} N, 100 times adult pinch strength "
+            f"load {value:.10g} N exceeds {MAX_LOAD_N:g} N, 100 times adult pinch strength "
             "(60-120 N, Mathiowetz 1985): not a thumb load"
         )
     return value
@@ -228,9 +228,13 @@ def checked_inputs(
     ForceModel.of(pm, settings)  # names the model's muscles when settings name another
     if q is None:
         return posture.q_readonly, load, False
-    angles = np.asarray(q, dtype=float)
+    angles = np.array(q, dtype=float)  # the problem's own (the caller may change theirs)
+    if angles.shape != posture.q_readonly.shape:
+        n = len(posture.q_values)
+        raise InvalidValue(f"expected {n} joint angles, shape ({n},) [rad], got shape {angles.shape}")
+    angles.flags.writeable = False
     # the posture's own values (NaN never equal), as np.array_equal says, in a tenth its time
-    overridden = angles.ndim != 1 or tuple(angles.tolist()) != posture.q_values
+    overridden = tuple(angles.tolist()) != posture.q_values
     if check_angles:
         check_q(pm.thumb.skeleton, angles, allow_out_of_range=allow_out_of_range)
     return angles, load, overridden
@@ -289,6 +293,8 @@ def problem_at(
             "pcsa_set": fs.pcsa_set,
             "criterion": fs.crit.name,
             "sigma_max_N_per_cm2": fs.sigma_max,
+            "without": list(fs.without),
+            "pcsa_scale": dict(fs.pcsa_scale),
             **dict(provenance or {}),
         },
     )

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -55,6 +56,14 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _by_fields(self: Any) -> tuple[Any, tuple[Any, ...]]:
+    """``__reduce__`` of a frozen record: pickled (and deep-copied) as its constructor's
+    arguments, so that its checks run again and its arrays are read-only again (a mapping
+    proxy, which cannot be pickled, goes as a dict)."""
+    values = (getattr(self, f.name) for f in fields(self) if f.init)
+    return type(self), tuple(dict(v) if isinstance(v, MappingProxyType) else v for v in values)
+
+
 @dataclass(frozen=True)
 class Joint:
     """A hinge: a line (point, unit direction) fixed in its parent body.
@@ -78,6 +87,8 @@ class Joint:
     source: str = ""
     range_source: str = ""
 
+    __reduce__ = _by_fields
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "point", _frozen(self.point))
         object.__setattr__(self, "direction", _frozen(self.direction))
@@ -91,6 +102,8 @@ class Landmark:
     body: str
     position: np.ndarray
     source: str = ""
+
+    __reduce__ = _by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", _frozen(self.position))
@@ -123,6 +136,8 @@ class Surface:
     first_distal: str
     source: str = ""
 
+    __reduce__ = _by_fields
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre", _frozen(self.centre))
         object.__setattr__(self, "normal", _frozen(self.normal))
@@ -146,6 +161,8 @@ class Skeleton:
     cmc_source: str = ""
     #: Display only: bone -> (proximal, distal) radius [m] of its solid in the 3D view.
     bone_radii: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    __reduce__ = _by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "landmarks", MappingProxyType(dict(self.landmarks)))
@@ -189,6 +206,8 @@ class ControlPoint:
     body: str
     position: np.ndarray
     source: str
+
+    __reduce__ = _by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", _frozen(self.position))
@@ -240,6 +259,8 @@ class Tendon:
     description: str = ""
     pattern_note: str = ""
     path: str = ""
+
+    __reduce__ = _by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pcsa", MappingProxyType(dict(self.pcsa)))
@@ -329,6 +350,8 @@ class Load:
     plane: tuple[np.ndarray, np.ndarray] | None = None
     angle: float | None = None  # [rad], in ``plane`` from its first vector
 
+    __reduce__ = _by_fields
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "point", _frozen(self.point))
         object.__setattr__(self, "direction", _frozen(self.direction))
@@ -358,6 +381,8 @@ class Posture:
     angles_source: str = ""
     path: str = ""
     extra: Mapping[str, str] = field(default_factory=dict)
+
+    __reduce__ = _by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "angles", MappingProxyType(dict(self.angles)))

@@ -371,7 +371,9 @@ def _on_kernel(paths, posture, sc: Scenario, load_n, q, allow_out_of_range) -> O
         solved_status(ans.iterations, float(v["residual"][0])), ans.seconds,
     )  # fmt: skip
     reactions = reactions_from(out, v["rforce"], v["rmoment"] * NM_PER_NMM, v["hinge"])
-    return Outcome(sc.label, posture.name, load_n, paths, solution, reactions)
+    return Outcome(
+        sc.label, posture.name, load_n, paths, solution, reactions, provenance=problem.provenance
+    )
 
 
 def _kernel_solver(
@@ -440,7 +442,10 @@ def _outcome(problem, solver: str, unsolved: functools.partial, load_n: float) -
         return unsolved(diagnosis=exc)
     except SolverFailed as exc:
         return unsolved(failure=exc)
-    return Outcome(label, posture, load_n, paths, solution, joint_reactions(paths, solution))
+    reactions = joint_reactions(paths, solution)
+    return Outcome(
+        label, posture, load_n, paths, solution, reactions, provenance=problem.provenance
+    )
 
 
 def compile_scenario(
@@ -526,11 +531,7 @@ def run_posture(
 ) -> Outcome:
     """Solve one posture on ``pm``; raises :class:`InfeasibleLoad` when the load cannot be
     balanced (use :func:`solve_posture` or :func:`run` to get it as an outcome instead)."""
-    options = (tuple(without), tuple((pcsa_scale or {}).items()), criterion, sigma_max, pcsa_set)
-    try:
-        sc = _scenario_of(*options)
-    except TypeError:  # an unhashable option (a criterion object that is not)
-        sc = _scenario_of.__wrapped__(*options)
+    sc = _scenario_for(without, pcsa_scale, criterion, sigma_max, pcsa_set)
     out = solve_posture(
         pm,
         posture,
@@ -541,6 +542,28 @@ def run_posture(
         allow_out_of_range=allow_out_of_range,
     )
     return out.raise_for_status()
+
+
+#: :func:`run_posture`'s options that make its scenario's force settings, in
+#: :func:`_scenario_for`'s order.
+_RUN_FORCE_OPTIONS = ("without", "pcsa_scale", "criterion", "sigma_max", "pcsa_set")
+
+
+def _scenario_for(
+    without: Sequence[str] = (),
+    pcsa_scale: Mapping[str, float] | None = None,
+    criterion: str = DEFAULT_CRITERION,
+    sigma_max: float | None = None,
+    pcsa_set: str = PCSA_SETS[0],
+) -> Scenario:
+    """The scenario of :func:`run_posture`'s force options, shared by calls with the same
+    options (``without`` as a string is left for the settings to refuse)."""
+    names = without if isinstance(without, str) else tuple(without)
+    options = (names, tuple((pcsa_scale or {}).items()), criterion, sigma_max, pcsa_set)
+    try:
+        return _scenario_of(*options)
+    except TypeError:  # an unhashable option (a criterion object that is not)
+        return _scenario_of.__wrapped__(*options)
 
 
 @functools.lru_cache(maxsize=64, typed=True)
@@ -559,15 +582,14 @@ def _scenario_of(without, pcsa_scale, criterion, sigma_max, pcsa_set) -> Scenari
 
 def run_report(pm: PathModel, postures: Sequence[Posture], **kwargs) -> dict[str, Outcome]:
     """posture -> outcome on ``pm`` (same options as :func:`run_posture`); a load that cannot
-    be balanced is an outcome with ``ok = False``, not an exception."""
+    be balanced is an outcome with ``ok = False`` (with its scenario and provenance), not an
+    exception; a solver that fails raises."""
+    sc = _scenario_for(**{k: kwargs.pop(k) for k in _RUN_FORCE_OPTIONS if k in kwargs})
     out = {}
     for posture in postures:
-        try:
-            out[posture.name] = run_posture(pm, posture, **kwargs)
-        except InfeasibleLoad as exc:
-            out[posture.name] = Outcome(
-                "intact", posture.name, float(kwargs.get("load_n", 10.0)), pm, diagnosis=exc
-            )
+        outcome = out[posture.name] = solve_posture(pm, posture, scenario=sc, **kwargs)
+        if outcome.failure is not None:
+            raise outcome.failure
     return out
 
 

@@ -150,3 +150,23 @@ def test_a_registered_criterion_is_a_choice_and_solves_through_the_registry(path
             _RANKS.pop(name, None)
     with pytest.raises(UnknownName, match="Available"):
         get_criterion("half-stress")
+
+
+@pytest.mark.parametrize("name", ["squared-stress", "squared-force", "min-max-stress", "power:2.5"])
+def test_the_solve_report_names_the_criterion_it_minimized(name, capsys):
+    from fivelink.cli import main
+
+    assert main(["solve", "key-pinch", "--criterion", name]) == 0
+    crit = get_criterion(name)
+    assert f"Muscle forces ({crit.name}, minimizing: {crit.description})" in capsys.readouterr().out
+
+
+def test_the_batch_kernels_refusal_lists_the_registered_quadratic_criteria(paths, task_postures):
+    from fivelink.batch import solve_batch
+    from fivelink.criteria import CRITERIA
+
+    posture = task_postures["key-pinch"]
+    with pytest.raises(InvalidValue, match="quadratic criteria") as err:
+        solve_batch(paths, posture.q[None], posture=posture, criterion="cubed-stress")
+    quadratic = [n for n, c in CRITERIA.items() if c.quadratic]
+    assert f"({', '.join(quadratic)})" in str(err.value) and len(quadratic) >= 2

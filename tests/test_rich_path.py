@@ -117,7 +117,7 @@ def test_outcomes_are_their_own_and_read_only(paths, task_postures):
 
 @pytest.mark.parametrize(
     "change",
-    ["none", "copy", "one angle", "-0.0 for 0.0", "nan", "short", "batch", "scalar"],
+    ["none", "copy", "one angle", "-0.0 for 0.0", "nan"],
 )
 def test_angles_overridden_as_array_equal_says(paths, task_postures, change):
     # the provenance's angles_overridden compares the posture's own values without
@@ -132,9 +132,6 @@ def test_angles_overridden_as_array_equal_says(paths, task_postures, change):
         "one angle": posture.q + np.array([0, 0, 1e-15, 0, 0]),
         "-0.0 for 0.0": np.where(posture.q == 0, -0.0, posture.q),
         "nan": np.where(np.arange(5) == 1, np.nan, posture.q),
-        "short": posture.q[:4],
-        "batch": posture.q[None],
-        "scalar": np.float64(posture.q[0]),
     }[change]
     _, _, overridden = checked_inputs(paths, posture, q, 10.0, ForceSettings(), check_angles=False)
     assert overridden is (q is not None and not np.array_equal(q, posture.q))
@@ -201,3 +198,62 @@ def test_the_kernel_checks_angles_by_check_qs_rule(paths, task_postures, skeleto
         fl.run_posture(paths, posture, q=q)
     with pytest.raises(InvalidValue, match="expected 5 joint angles"):
         fl.run_posture(paths, posture, q=np.zeros(4))
+
+
+def test_a_problem_keeps_its_own_angles(paths, task_postures):
+    # the caller's array is not the problem's: changing it later changes no outcome
+    posture = task_postures["key-pinch"]
+    for solver in ("exact", "osqp"):
+        q = posture.q + 0.01
+        out = fl.run_posture(paths, posture, q=q, solver=solver)
+        want = q.copy()
+        q[0] = 0.0
+        np.testing.assert_array_equal(out.solution.problem.q, want)
+        assert not out.solution.problem.q.flags.writeable
+
+
+@pytest.mark.parametrize("shape", [(1, 5), (4,), (6,), ()])
+def test_angles_of_another_shape_are_one_error(paths, task_postures, shape):
+    posture = task_postures["key-pinch"]
+    q = np.resize(posture.q, shape) if shape else np.float64(0.1)
+    for solver in ("exact", "osqp"):
+        with pytest.raises(InvalidValue, match=r"expected 5 joint angles, shape \(5,\)"):
+            fl.run_posture(paths, posture, q=q, solver=solver)
+        with pytest.raises(InvalidValue, match=r"expected 5 joint angles"):
+            build_problem(paths, posture, q=q)
+
+
+def test_solved_and_unsolved_outcomes_carry_their_provenance(paths, task_postures):
+    posture = task_postures["key-pinch"]
+    out = fl.run_posture(paths, posture, without=["APL"], pcsa_scale={"FPB": 0.5})
+    assert out.provenance is out.solution.problem.provenance
+    assert out.provenance["without"] == ["APL"] and out.provenance["pcsa_scale"] == {"FPB": 0.5}
+    general = build_problem(paths, posture, without=["APL"], pcsa_scale={"FPB": 0.5})
+    assert general.provenance["without"] == ["APL"]
+    assert general.provenance["pcsa_scale"] == {"FPB": 0.5}
+    # run_report: a load no forces balance is an outcome of the same scenario
+    report = fl.run_report(paths, [posture], without=["APL"], sigma_max=5.0)
+    unsolved = report["key-pinch"]
+    assert not unsolved.ok and unsolved.scenario == "custom"
+    assert unsolved.provenance["without"] == ["APL"]
+
+
+def test_without_as_one_string_is_an_error(paths, task_postures):
+    with pytest.raises(InvalidValue, match="sequence of muscle names, got 'APL'"):
+        fl.run_posture(paths, task_postures["key-pinch"], without="APL")
+
+
+def test_records_pickle_and_copy_with_their_checks(skeleton, task_postures):
+    import copy
+    import pickle
+
+    posture = task_postures["wide-grasp"]
+    for again in (pickle.loads(pickle.dumps(posture)), copy.deepcopy(posture)):
+        assert dict(again.angles) == dict(posture.angles) and again.path == posture.path
+        np.testing.assert_array_equal(again.load.direction, posture.load.direction)
+        assert not again.load.point.flags.writeable
+        with pytest.raises(TypeError):
+            again.angles["ip_fe"] = 0.0  # still a read-only mapping
+    sk = pickle.loads(pickle.dumps(skeleton))
+    assert [j.name for j in sk.joints] == [j.name for j in skeleton.joints]
+    assert not sk.joints[0].point.flags.writeable

@@ -311,6 +311,54 @@ def test_solve_motion_frames_equal_single_solves(tmp_path, capsys):
     np.testing.assert_allclose(ds.force.values[0, :, 0, 0, 0, 0], single.forces_N[:, 0], rtol=1e-9)
 
 
+class ThreadChunks:
+    """A registered executor of the recipe: a thread pool, the chunks in reverse order."""
+
+    name = "test_threads"
+
+    def __init__(self, threads: int = 2) -> None:
+        self.threads = threads
+
+    def describe(self) -> str:
+        return f"test thread pool ({self.threads} threads)"
+
+    def run(self, job, chunks, on_done) -> None:
+        from concurrent.futures import ThreadPoolExecutor, as_completed
+
+        from fivelink.studies import run_chunk
+
+        with ThreadPoolExecutor(self.threads) as pool:
+            futs = [pool.submit(run_chunk, c, spec=job.spec, store=job.store, threads=1)
+                    for c in reversed(list(chunks))]  # fmt: skip
+            for f in as_completed(futs):
+                on_done(f.result())
+
+
+def test_a_registered_executor_runs_from_the_command_line(local, capsys):
+    from fivelink.studies import EXECUTORS, register_executor
+
+    spec, _, ds, tmp = local
+    register_executor("test_threads", ThreadChunks)
+    try:
+        out = tmp / "threads.zarr"
+        argv = ["study", "run", str(spec.path), "-o", str(out), "--no-progress"]
+        assert main([*argv, "--executor", "test_threads", "--threads", "2"]) == 0
+        assert "test thread pool (2 threads)" in capsys.readouterr().out
+        data_equal(ds, open_results(out).load())
+        with pytest.raises(InvalidValue, match="taken: .*test_threads"):
+            register_executor("test_threads", ThreadChunks)
+        # one error line: an unknown name lists the valid ones; an option it does not take
+        assert main([*argv, "--force", "--executor", "nope"]) == 1
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "dask, local, test_threads" in err
+        assert main([*argv, "--force", "--executor", "local", "--workers", "2"]) == 1
+        assert "the local executor takes no --workers (it takes: --threads)" in capsys.readouterr().err
+        assert main([*argv, "--force", "--executor", "dask", "--threads", "2"]) == 1
+        assert "Dask workers run one thread each" in capsys.readouterr().err
+    finally:
+        EXECUTORS.pop("test_threads", None)
+
+
 def test_dask_executor_errors():
     with pytest.raises(InvalidValue, match="tcp://HOST:PORT"):
         DaskExecutor(scheduler="127.0.0.1:1")

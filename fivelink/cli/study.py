@@ -1,5 +1,6 @@
-"""``fivelink study run STUDY.toml [-o OUT.zarr] [--scheduler ADDR | --workers N]`` and
-``fivelink study template``: a study file run into a labelled, resumable Zarr store."""
+"""``fivelink study run STUDY.toml [-o OUT.zarr] [--scheduler ADDR | --workers N]
+[--executor NAME]`` and ``fivelink study template``: a study file run into a labelled,
+resumable Zarr store."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ def cmd_run(args) -> int:
 
     spec = load_study(args.study)
     out = args.output or str(Path(args.study).with_suffix(".zarr"))
-    executor = executor_for(args.scheduler, args.workers, args.threads)
+    executor = executor_for(args.scheduler, args.workers, args.threads, name=args.executor)
     report = run_study(spec, out, executor=executor, force=args.force,
                        progress=False if args.no_progress else None)  # fmt: skip
     from ..studies.registry import KINDS
@@ -124,6 +125,10 @@ def register(sub) -> None:
     where.add_argument("--workers", type=_workers, default=None, metavar="N",
                        help="run on a Dask LocalCluster of N worker processes (127.0.0.1)")  # fmt: skip
     r.add_argument("--threads", type=int, default=None, help="local: kernel threads")
+    r.add_argument("--executor", default=None, metavar="NAME",
+                   help="who runs the chunks: local, dask, or one an installed package registers "
+                        "(entry points 'fivelink.executors'; default: dask with --scheduler or "
+                        "--workers, else local)")  # fmt: skip
     r.add_argument("--force", action="store_true", help="replace an existing store")
     r.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     r.add_argument("--json", action="store_true", help="print the run's summary as JSON")

@@ -33,12 +33,13 @@ The model:
   right-hand sense, straight when the line clears the cylinder), an S block's
   ``WrapSphere``. A muscle with other blocks (B, E, F) is, by default (``function``), a
   ``FunctionBasedPath`` whose length is an ``ExpressionBasedFunction`` of the coordinates it
-  crosses: the sum of its blocks, those with a Lepton form (A, E, W) in closed form (exact),
-  the others (B, F) as polynomials of the hinges they cross fitted to fivelink's block
-  lengths and moment arms (:mod:`.lepton`; errors printed and in the model's ``credits``);
-  OpenSim applies its tension as joint torques, so its JointReaction omits that muscle's
-  compression. ``points``: a ``GeometryPath`` for every muscle, B, E and F blocks as straight
-  segments through their control points (compression included, moment arms approximate).
+  crosses: the sum of its blocks, those with a Lepton form (each kind's ``lepton`` rule: A, E,
+  W) in closed form (exact), the others (B, F, S) as polynomials of the hinges they cross
+  fitted to fivelink's block lengths and moment arms (:mod:`.lepton`; errors printed and in
+  the model's ``credits``); OpenSim applies its tension as joint torques, so its JointReaction
+  omits that muscle's compression. ``points``: a ``GeometryPath`` for every muscle, B, E and F
+  blocks as straight segments through their control points (compression included, moment arms
+  approximate).
 * One reserve ``CoordinateActuator`` per coordinate, optimal force :data:`RESERVE_NM` N·m: so
   weak that static optimization leaves them near zero (the cross-check checks this).
 """

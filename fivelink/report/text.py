@@ -62,7 +62,7 @@ def format_result(res: Outcome) -> str:
             else "one kernel call: forces the primal of its multipliers, no refinement)"
         ),
         "",
-        "Muscle forces (minimum sum of squared stress)",
+        f"Muscle forces ({prob.criterion.name}, minimizing: {prob.criterion.description})",
     ]
     rows = [
         [n, f, s, a, "yes" if f > 1e-6 else ("removed" if n in prob.removed else "-")]

@@ -10,7 +10,16 @@ Dask) and a labelled, resumable Zarr store of the results (:mod:`~fivelink.studi
 from __future__ import annotations
 
 from .chunk import run_chunk
-from .executors import EXECUTORS, DaskExecutor, Executor, LocalExecutor, executor_for
+from .executors import (
+    EXECUTORS,
+    DaskExecutor,
+    Executor,
+    Job,
+    LocalExecutor,
+    executor_for,
+    executor_names,
+    register_executor,
+)
 from .kinds import Layout
 from .registry import KINDS
 from .run import RunReport, open_results, run_study, study_layout
@@ -25,6 +34,7 @@ __all__ = [
     "TEMPLATE",
     "DaskExecutor",
     "Executor",
+    "Job",
     "Layout",
     "LocalExecutor",
     "MonteCarlo",
@@ -32,6 +42,8 @@ __all__ = [
     "ScenarioSpec",
     "StudySpec",
     "executor_for",
+    "executor_names",
+    "register_executor",
     "load_study",
     "open_results",
     "parse_study",

@@ -159,21 +159,83 @@ class DaskExecutor:
                 cluster.close()
 
 
-#: Executor name -> class.
-EXECUTORS: dict[str, type] = {"local": LocalExecutor, "dask": DaskExecutor}
+#: Executor name -> its factory: a callable taking, as keywords, those of the command line's
+#: options it accepts (``threads``, ``scheduler``, ``workers``) and returning an
+#: :class:`Executor` (``fivelink study run --executor NAME``; :func:`register_executor`).
+EXECUTORS: dict[str, Callable[..., Executor]] = {"local": LocalExecutor, "dask": DaskExecutor}
+
+#: The entry-point group through which an installed package adds executors: a name = an
+#: object path of its factory, e.g. in its pyproject.toml
+#: ``[project.entry-points."fivelink.executors"] slurm = "mypkg.slurm:SlurmExecutor"``.
+ENTRY_POINT_GROUP = "fivelink.executors"
+
+
+def register_executor(name: str, factory: Callable[..., Executor]) -> Callable[..., Executor]:
+    """Add an executor under ``name`` (returns the factory: usable as a class decorator's
+    call, ``register_executor("threads", ThreadExecutor)``)."""
+    if not isinstance(name, str) or not name.isidentifier() or name in EXECUTORS:
+        raise InvalidValue(
+            f"an executor's name must be a new identifier, got {name!r} (taken: "
+            f"{', '.join(sorted(EXECUTORS))})"
+        )
+    EXECUTORS[name] = factory
+    return factory
+
+
+def _installed(name: str) -> None:
+    """Register the installed packages' executor ``name`` from :data:`ENTRY_POINT_GROUP`."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == name and name not in EXECUTORS:
+            EXECUTORS[name] = ep.load()
+
+
+def executor_names() -> list[str]:
+    """The registered executors and those installed packages offer."""
+    from importlib.metadata import entry_points
+
+    return sorted({*EXECUTORS, *(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))})
 
 
 def executor_for(scheduler: str | None = None, workers: int | None = None,
-                 threads: int | None = None) -> Executor:  # fmt: skip
-    """The executor of the CLI's options: dask for ``--scheduler`` or ``--workers``, else local."""
+                 threads: int | None = None, *, name: str | None = None) -> Executor:  # fmt: skip
+    """The executor of the CLI's options: ``name`` (a key of :data:`EXECUTORS` or of an
+    installed package's :data:`ENTRY_POINT_GROUP`) given the options it accepts; without a
+    name, dask for ``--scheduler`` or ``--workers``, else local."""
+    from ..exceptions import UnknownName
+
     if scheduler is not None and workers is not None:
         raise InvalidValue("give --scheduler or --workers, not both")
-    if scheduler is not None or workers is not None:
-        if threads is not None:
-            raise InvalidValue("--threads is for the local executor; Dask workers run one thread each")
-        return DaskExecutor(scheduler=scheduler, workers=workers)
+    if name is None:
+        name = "dask" if scheduler is not None or workers is not None else "local"
+    if name not in EXECUTORS:
+        _installed(name)
+    if name not in EXECUTORS:
+        raise UnknownName("executor", name, executor_names())
     if threads is not None:
         from ..kernel.engine import check_threads
 
         threads = check_threads(threads, "--threads")
-    return LocalExecutor(threads=threads)
+    given = {k: v for k, v in (("scheduler", scheduler), ("workers", workers),
+                               ("threads", threads)) if v is not None}  # fmt: skip
+    factory = EXECUTORS[name]
+    takes = _keywords(factory)
+    refused = [k for k in given if takes is not None and k not in takes]
+    if refused:
+        why = "; Dask workers run one thread each" if name == "dask" and "threads" in refused else ""
+        raise InvalidValue(
+            f"the {name} executor takes no --{refused[0]}{why} (it takes: "
+            f"{', '.join(f'--{k}' for k in sorted(takes or ())) or 'no options'})"
+        )
+    return factory(**given)
+
+
+def _keywords(factory: Callable) -> set[str] | None:
+    """The keyword parameters ``factory`` accepts (None: any, it takes ``**kwargs``)."""
+    import inspect
+
+    params = inspect.signature(factory).parameters.values()
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}

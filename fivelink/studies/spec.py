@@ -33,7 +33,7 @@ kind = "statics"                  # statics (the batched kernel); cmc, carpus: s
 postures = ["key-pinch"]          # names (postures/) or files; or: motion = "trial.mot"
 # motion_load = "key-pinch"       # with motion: the posture whose [load] table is applied
 loads_N = [10.0]
-criteria = ["squared-stress"]     # quadratic criteria: squared-stress, squared-force
+criteria = ["squared-stress"]     # quadratic criteria (squared-stress, squared-force, ...)
 capacity_set = "mobl"             # the PCSA set (per scenario: capacity_set = ...)
 
 [[scenarios]]
