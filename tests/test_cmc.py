@@ -154,7 +154,13 @@ def test_cmc_simulate_json_page_and_errors(capsys, tmp_path):
     assert main([*argv, "--html", str(page), "--plot", str(plot)]) == 0
     text = page.read_text()
     assert "MeshCat.Viewer" in text and len(text.encode()) < 3_000_000 and plot.stat().st_size > 0
-    assert "wrote" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.count(f"wrote {plot}") == 1 and f"wrote {page}" in out
+    # with --json, stdout is the JSON document alone (the files are still written)
+    plot.unlink()
+    assert main([*argv, "--plot", str(plot), "--json"]) == 0
+    assert set(json.loads(capsys.readouterr().out)["activations"]) == {"EPL"}
+    assert plot.stat().st_size > 0
     assert main(["cmc", "simulate", "--activate", "XYZ=1"]) == 1
     assert "unknown CMC muscle 'XYZ'" in capsys.readouterr().err
     assert main(["cmc", "simulate", "--activate", "FPL=2"]) == 1

@@ -190,6 +190,9 @@ def test_points_mode_writes_every_muscle_as_a_geometry_path(paths):
     assert not exp.fits and not exp.function_muscles
     assert set(exp.approximate) == {"FPL", "EPL", "EPB"}
     assert exp.xml.count("<GeometryPath") == len(paths.names)
+    root = ET.fromstring(exp.xml.split("\n", 1)[1])
+    credits = root.find(".//credits").text
+    assert "Function-based" not in credits and "a GeometryPath for every muscle" in credits
     # the W blocks (FPL's, EPL's) as WrapCylinders on their bone, over their own segment
     root = ET.fromstring(exp.xml.split("\n", 1)[1])
     pp = root.find(".//Body[@name='proximal_phalanx']")

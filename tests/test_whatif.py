@@ -221,3 +221,23 @@ def test_model_from_a_directory(tmp_path, capsys):
     (models / "second.toml").write_text(text)
     assert main(["moment-arms", "key-pinch", "--model", str(models)]) == 1
     assert "expected one models file (*.toml) in the directory, found 2" in capsys.readouterr().err
+
+
+def test_whatif_tables_flag_forces_no_muscle_can_develop(capsys, tendons, paths, task_postures):
+    # a scenario's implausible forces are said under its table, as a plain solve says them
+    assert main(["report", "--palsy", "low-median"]) == 0
+    out = capsys.readouterr().out
+    sc = fl.whatif_scenarios(tendons, palsy="low-median")[1]
+    o = fl.solve_posture(paths, task_postures["screwdriver"], scenario=sc)
+    want = o.solved().warnings()
+    assert want and f"  warning: {sc.label}: {want[0]}" in out
+    intact = fl.run_posture(paths, task_postures["key-pinch"])
+    assert f"{intact.solved().problem.criterion.name} [" in out
+
+
+def test_an_unknown_transfer_name_lists_the_shipped_ones(capsys, tendons):
+    with pytest.raises(UnknownName, match="Available: adductorplasty-ecrb, opponensplasty-fds4"):
+        load_transfer("nope", tendons)
+    assert main(["report", "--transfer", "nope"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Unknown transfer 'nope'" in err

@@ -287,19 +287,25 @@ def export_osim(
         f"Exported by fivelink {__version__} from model '{skel.name}' ({skel.path}) and tendons "
         f"{', '.join(t.name for t in pm.tendons)}. Lengths in m, angles in rad, forces in N. "
         f"Maximal forces: capacity set '{cs.name}' ({cs.specific_tension:g} N/cm^2). "
-        "Function-based paths: fivelink's block lengths as expressions of the coordinates, "
-        + ", ".join(
-            [f"{kind_words(closed)} blocks in closed form"] * bool(closed)
-            + [f"{kind_words(fitted)} blocks as fitted polynomials"] * bool(fitted)
+        + (
+            "Function-based paths: fivelink's block lengths as expressions of the coordinates, "
+            + ", ".join(
+                [f"{kind_words(closed)} blocks in closed form"] * bool(closed)
+                + [f"{kind_words(fitted)} blocks as fitted polynomials"] * bool(fitted)
+            )
+            + " ("
+            + "; ".join(
+                f"{n} block {k + 1} order {f.order}, moment arm worst {f.arm_max_mm:.6f} mm"
+                for n, fs in fits.items()
+                for k, f in fs.items()
+            )
+            + "); OpenSim's JointReaction omits their joint compression (a FunctionBasedPath "
+            "applies its tension as joint torques)."
+            if function
+            else "Paths: a GeometryPath for every muscle (blocks a GeometryPath does not hold "
+            "exactly as straight segments through their control points: moment arms "
+            "approximate, compression included)."
         )
-        + " ("
-        + "; ".join(
-            f"{n} block {k + 1} order {f.order}, moment arm worst {f.arm_max_mm:.6f} mm"
-            for n, fs in fits.items()
-            for k, f in fs.items()
-        )
-        + "); OpenSim's JointReaction omits their joint compression (a FunctionBasedPath "
-        "applies its tension as joint torques)."
         + (
             " Muscles: Millard2012EquilibriumMuscle, rigid tendon, architecture from "
             "MoBL-ARMS (Holzbaur 2005) and AnyBody RUHM (see fivelink/export/"

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..blocks import BLOCK_KINDS
-from ..exceptions import DataFileError
+from ..exceptions import DataFileError, UnknownName
 from ..spec import BODY_NAMES, TENDON_PCSA_SETS, Block, ControlPoint, Tendon
 from ..units import CM2, MM
 from .capacity import add_capacity_pcsa
@@ -26,7 +26,10 @@ def load_transfer(path, tendons: Sequence[Tendon]) -> Transfer:
 
     path = Path(path)
     if not path.suffix and not path.exists():
-        path = resolve("transfers", str(path)) if str(path) in available("transfers") else path
+        shipped = available("transfers")
+        if str(path) not in shipped:  # neither a file nor a shipped transfer's name
+            raise UnknownName("transfer", str(path), shipped)
+        path = resolve("transfers", str(path))
     raw = read_toml(path)
     check_keys(raw, TRANSFER, path)
     root = Table(path, raw)

@@ -465,4 +465,4 @@ def plot_simulation(sim, activations: dict[str, float], path) -> None:
         "CMC1: " + (", ".join(f"{m}={v:g}" for m, v in activations.items()) or "no activation")
     )
     ax.legend()
-    save_figure(fig, path)
+    save_figure(fig, path, quiet=True)  # the command says what it wrote (not with --json)

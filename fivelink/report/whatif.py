@@ -45,8 +45,9 @@ def _unbalanced(o: Outcome) -> str:
 
 
 def format_scenarios(study: Study, load_n: float | None = None) -> str:
-    """Per posture: muscle forces [N], joint forces |F| [N] and the criterion, one column per
-    scenario; an unbalanced posture shows which hinges cannot be balanced."""
+    """Per posture: muscle forces [N], joint forces |F| [N] and the criterion's value, one
+    column per scenario; an unbalanced posture shows which hinges cannot be balanced, and a
+    muscle asked for more than its maximal force is a warning under the table."""
     load = study.loads[0] if load_n is None else load_n
     labels = [s.label for s in study.scenarios]
     columns: Sequence[dict[str, Outcome]] = [study.of(lab, load) for lab in labels]
@@ -65,14 +66,18 @@ def format_scenarios(study: Study, load_n: float | None = None) -> str:
                 [label]
                 + [f"{np.linalg.norm(o.reactions[surf].force):.1f}" if o.ok else "-" for o in cols]
             )
-        rows.append(
-            ["sum stress^2 [(N/cm^2)^2]"]
-            + [f"{o.solved().objective:.0f}" if o.ok else "-" for o in cols]
-        )
+        crit = next((o.solved().problem.criterion for o in cols if o.ok), None)
+        if crit is not None:
+            rows.append(
+                [f"{crit.name} [{crit.unit}]"]
+                + [f"{o.solved().objective:.4g}" if o.ok else "-" for o in cols]
+            )
         out.append(format_table(["muscle force [N]", *labels], rows))
         for lab, o in zip(labels, cols, strict=True):
             if not o.ok:
                 out.append(f"  {lab}: {_unbalanced(o)}")
+            else:  # a muscle asked for more than it can develop: said in the table's place
+                out += [f"  warning: {lab}: {w}" for w in o.solved().warnings()]
         if len(cols) >= 3:
             out.append(f"  {labels[2]}: {restoration(cols[0], cols[1], cols[2])}")
     return "\n".join(out)
