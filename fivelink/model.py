@@ -24,6 +24,7 @@ else:
 
 from .exceptions import AngleOutOfRange, InvalidValue, UnknownName
 from .spec import BALL_DOFS, BODY_NAMES, JOINT_NAMES, SURFACE_HINGES, Skeleton
+from .tolerances import RANGE_SLACK
 from .units import DEG
 
 
@@ -219,7 +220,7 @@ def check_q(skeleton: Skeleton, q: np.ndarray, *, allow_out_of_range: bool = Fal
     if q.shape == (len(JOINT_NAMES),):  # one posture, in Python floats (the common call)
         lows, highs = skeleton.limits
         if all(
-            math.isfinite(v) and (allow_out_of_range or a - 1e-12 <= v <= b + 1e-12)
+            math.isfinite(v) and (allow_out_of_range or a - RANGE_SLACK <= v <= b + RANGE_SLACK)
             for v, a, b in zip(q.tolist(), lows, highs, strict=True)
         ):
             return
@@ -233,7 +234,7 @@ def check_q(skeleton: Skeleton, q: np.ndarray, *, allow_out_of_range: bool = Fal
     if allow_out_of_range:
         return
     lo, hi = skeleton.lower, skeleton.upper
-    out = (q < lo - 1e-12) | (q > hi + 1e-12)
+    out = (q < lo - RANGE_SLACK) | (q > hi + RANGE_SLACK)
     if out.any():
         row, j = (int(v) for v in np.argwhere(out)[0])
         raise AngleOutOfRange(JOINT_NAMES[j], q[row, j] / DEG, lo[j] / DEG, hi[j] / DEG)

@@ -1,4 +1,4 @@
-"""The two tolerances every solve path shares (Solution.check, the general backends, the
+"""The tolerances every solve path shares (Solution.check, the general backends, the
 batch fallback and the NumPy kernel; ``fl_kernel.c`` reads the same numbers from the
 ``fl_config.h`` that :mod:`fivelink.kernel.config` writes from this module)."""
 
@@ -13,6 +13,9 @@ RESIDUAL_TOL_NMM = 1e-9
 FEASIBILITY_TOL_NMM = 1e-7
 #: Sums of moments [N·mm] above which both tolerances grow in proportion.
 TOLERANCE_SCALE_NMM = 1e3
+#: Angles this far outside a joint's range [rad] still count as inside (round-off): the rule
+#: of ``fivelink.model.check_q`` and of the kernels' range checks.
+RANGE_SLACK = 1e-12
 
 
 def residual_tolerance(R: np.ndarray, x: np.ndarray, d: np.ndarray) -> float:  # noqa: N803

@@ -306,3 +306,11 @@ def test_fibres_solved_together_are_the_fibres_solved_one_by_one(model):
             assert together[k].converged == alone.converged
     with pytest.raises(ValueError, match="increasing"):
         shortest_paths(ends[:1], placed, [[2, 1]])
+
+
+@pytest.mark.parametrize("n_out", [1, 0, -3, 2.5, True])
+def test_output_count_is_checked(model, n_out):
+    # n_out = 1 divided by zero in the Euler scheme, 0 failed in the integrator
+    for method in ("bdf", "euler"):
+        with pytest.raises(InvalidValue, match="n_out must be a whole number"):
+            simulate(model, posture="neutral", method=method, n_out=n_out, t_end=0.1)

@@ -411,7 +411,7 @@ def test_the_c_kernel_takes_every_shared_constant_from_the_generated_header():
     assert '#include "fl_config.h"' in text
     code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)  # comments may say the numbers
     assert not re.search(r"#define FL_(MMAX|NMAX|MAXIT)\b|FL_SOLVED = 0|L_NDOF,", code)
-    for literal in ("1e-9", "1e-7", "1e-12", "1e-13", "1e-14", "1e3", "1e8", "1e-6", "< 5;"):
+    for literal in ("1e-9", "1e-7", "1e-12", "1e-13", "1e-14", "1e3", "1e8", "1e-6", "< 5;", "3 * c"):
         assert literal not in code, literal
     defined = dict(re.findall(r"#define (FL_\w+) (\S+)", header))
     assert float(defined["FL_RESIDUAL_TOL"]) == RESIDUAL_TOL_NMM

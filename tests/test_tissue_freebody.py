@@ -151,11 +151,75 @@ def test_errors_name_the_problem():
     with pytest.raises(FivelinkError, match="not with pieces"):
         freebody.integrate(rhs, rest, [0.0, 1.0], pieces=[0.0, 1.0], stop=lambda *_: False)
     y0 = body.state(np.eye(3), np.array([1.0, 0.0, 0.0]))
-    # dx/dt = x^2 from x = 1 blows up at t = 1 s: the step size collapses there
-    with pytest.raises(FivelinkError, match="the test simulation did not converge at t = 0.000 s"):
+    # dx/dt = x^2 from x = 1 blows up at t = 1 s: the step size collapses there, and the
+    # error says where (the last accepted step), not where the output interval began
+    with pytest.raises(FivelinkError, match=r"the test simulation did not converge at t = 0\.9"):
         freebody.integrate(
             lambda _t, y: np.r_[y[0] ** 2, np.zeros(12)], y0, [0.0, 2.0], what="the test"
         )
+
+
+def _diverging(t_bad: float, value: float):
+    """A right-hand side that is ``value`` (NaN, inf) after ``t_bad`` [s]."""
+
+    def rhs(t, y):
+        d = np.zeros(13)
+        d[0] = value if t > t_bad else 1.0
+        return d
+
+    return rhs
+
+
+@pytest.mark.parametrize("method", freebody.METHODS)
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_a_derivative_that_is_not_finite_is_an_error_on_every_method(method, value):
+    # never a table of NaN rows (LSODA returned one), never a hang (LSODA looped on inf)
+    rest = freebody.FreeBody(MASS, INERTIA).state(np.eye(3), np.zeros(3))
+    with pytest.raises(FivelinkError, match=r"the test simulation diverged at t = 0\.[3-9]"):
+        freebody.integrate(_diverging(0.3, value), rest, [0.0, 1.0], method=method, what="the test")
+    with pytest.raises(FivelinkError, match="diverged"):  # with pieces too
+        freebody.integrate(_diverging(0.3, value), rest, np.linspace(0, 1, 5), method=method,
+                           pieces=[0.0, 0.5, 1.0], what="the test")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("t_out", "match"),
+    [
+        ([0.0, np.nan, 1.0], "must be finite"),
+        ([0.0, np.inf], "must be finite"),
+        ([0.0, -1.0], "must increase, got 0 s then -1 s"),
+        ([0.0, 1.0, 0.5], "must increase"),
+        ([0.0, 0.5, 0.5, 1.0], "must increase"),
+        ([], "non-empty"),
+        ([[0.0, 1.0]], "non-empty"),
+        (["a", "b"], "numbers of seconds"),
+    ],
+)
+def test_output_times_are_checked(t_out, match):
+    from fivelink.exceptions import InvalidValue
+
+    rest = freebody.FreeBody(MASS, INERTIA).state(np.eye(3), np.zeros(3))
+    with pytest.raises(InvalidValue, match=match):
+        freebody.integrate(_diverging(9.0, 0.0), rest, t_out)
+
+
+def test_an_unknown_method_lists_the_valid_ones_even_with_one_output_time():
+    from fivelink.exceptions import UnknownName
+
+    rest = freebody.FreeBody(MASS, INERTIA).state(np.eye(3), np.zeros(3))
+    for method in ("nope", "rk45"):
+        with pytest.raises(UnknownName, match="Available: BDF, DOP853, LSODA, RK23, RK45, Radau"):
+            freebody.integrate(_diverging(9.0, 0.0), rest, [0.0], method=method)
+
+
+def test_each_output_time_is_sampled_once_across_pieces():
+    # a time within round-off of a piece's edge belongs to one piece (was sampled twice)
+    rest = freebody.FreeBody(MASS, INERTIA).state(np.eye(3), np.zeros(3))
+    rhs = _diverging(9.0, 0.0)  # dx/dt = 1
+    for t_out in ([0.0, 0.5 + 5e-13, 1.0], [0.0, 0.3, 0.5, 0.8, 1.0]):
+        run = freebody.integrate(rhs, rest, t_out, pieces=[0.0, 0.5, 1.0])
+        np.testing.assert_array_equal(run.t, t_out)
+        np.testing.assert_allclose(run.positions[:, 0], t_out, atol=1e-9)
 
 
 def test_helical_axis_of_a_screw_motion():

@@ -202,6 +202,8 @@ def simulate(
         raise InvalidValue(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
     if not (np.isfinite(t_end) and t_end > 0):
         raise InvalidValue(f"--t-end must be a positive number of seconds, got {t_end}")
+    if not isinstance(n_out, (int, np.integer)) or not 2 <= n_out <= 100_000:
+        raise InvalidValue(f"n_out must be a whole number of output times from 2 to 100000, got {n_out!r}")
     sim = model.tissue["simulation"]
     weight = gravity_vector(model, posture, gravity)
     rot0, tr0 = placements(model, posture)

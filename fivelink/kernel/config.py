@@ -10,12 +10,10 @@ compile time; the header's text is part of the compile cache key (:mod:`.build`)
 from __future__ import annotations
 
 from ..spec import N_ANGLES, SURFACE_NAMES
-from ..tolerances import FEASIBILITY_TOL_NMM, RESIDUAL_TOL_NMM, TOLERANCE_SCALE_NMM
+from ..tolerances import FEASIBILITY_TOL_NMM, RANGE_SLACK, RESIDUAL_TOL_NMM, TOLERANCE_SCALE_NMM
 from . import qp
 from .posture_map import M_PER_MM, NM_PER_NMM
 
-#: Angles this far outside a joint's range [rad] still count as inside (round-off).
-RANGE_SLACK = 1e-12
 #: The layout numbers Python passes to ``fl_eval_batch`` / ``fl_solve_batch`` (the ``lay``
 #: array), in this order: counts, then offsets of outputs into the output vector.
 INFO_FIELDS = (
@@ -79,6 +77,8 @@ def config_header() -> str:
         "FL_STALLS": qp.STALLS,
         "FL_POLISH_STEPS": qp.POLISH_STEPS,
         "FL_NNLS_REFINE": qp.NNLS_REFINE,
+        "FL_NNLS_ITER_PER_COLUMN": qp.NNLS_ITER_PER_COLUMN,
+        "FL_NNLS_ITER_EXTRA": qp.NNLS_ITER_EXTRA,
         "FL_N_ANGLES": N_ANGLES,
         "FL_N_SURFACES": len(SURFACE_NAMES),
     }

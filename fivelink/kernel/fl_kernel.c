@@ -178,7 +178,8 @@ static double nnls(int r, int c, const double *A, const double *b, double *x) {
     for (int i = 0; i < r; ++i)
         for (int j = 0; j < c; ++j) scale = fmax(scale, fabs(A[i * c + j]) * fabs(b[i]));
     double wtol = FL_NNLS_WTOL * (scale > 0.0 ? scale : 1.0);
-    for (int outer = 0; outer < 3 * c + 3; ++outer) {
+    const int cap = FL_NNLS_ITER_PER_COLUMN * c + FL_NNLS_ITER_EXTRA;
+    for (int outer = 0; outer < cap; ++outer) {
         for (int i = 0; i < r; ++i) {
             double t = b[i];
             for (int j = 0; j < c; ++j) t -= A[i * c + j] * x[j];
@@ -197,7 +198,7 @@ static double nnls(int r, int c, const double *A, const double *b, double *x) {
         }
         if (best < 0) break;
         P[best] = 1;
-        for (int inner = 0; inner < 3 * c + 3; ++inner) {
+        for (int inner = 0; inner < cap; ++inner) {
             /* least squares on the passive set by the normal equations */
             int idx[FL_CMAX], np_ = 0;
             for (int j = 0; j < c; ++j)

@@ -174,17 +174,18 @@ def make_layout(
             at += 1 if has else 0
         radius_at.append(tuple(offs))
     m, n = len(tendons), len(thumb.dof_names)
+    n_surf = len(SURFACE_NAMES)  # the C kernel's FL_N_SURFACES
     shapes: dict[str, tuple[int, ...]] = {
         "length": (m,),
         "moment_arm": (m, n),  # [m], row = muscle
         "margin": (n_blocks,),
         "tau_per_n": (n,),  # load moment per newton of load [N·m/N]
-        "reaction_force_map": (3 * 3, m),  # per surface: F = A f + b load [N]
-        "reaction_force_load": (3 * 3,),
-        "reaction_moment_map": (3 * 3, m),  # per surface: M = C f + d load [N·m]
-        "reaction_moment_load": (3 * 3,),
-        "surface_centre": (3 * 3,),
-        "surface_frame": (3 * 9,),  # per surface the joint frame, columns x y z
+        "reaction_force_map": (n_surf * 3, m),  # per surface: F = A f + b load [N]
+        "reaction_force_load": (n_surf * 3,),
+        "reaction_moment_map": (n_surf * 3, m),  # per surface: M = C f + d load [N·m]
+        "reaction_moment_load": (n_surf * 3,),
+        "surface_centre": (n_surf * 3,),
+        "surface_frame": (n_surf * 9,),  # per surface the joint frame, columns x y z
         "axis_point": (n * 3,),
         "axis_direction": (n * 3,),
         "load_point": (3,),

@@ -58,6 +58,11 @@ POLISH_STEPS = 3
 NNLS_REG = 1e-14
 NNLS_WTOL = 1e-13
 NNLS_REFINE = 2
+#: NNLS: the cap on its outer iterations (a column joins the passive set in each) and on the
+#: inner ones of each: NNLS_ITER_PER_COLUMN x columns + NNLS_ITER_EXTRA (Lawson & Hanson's
+#: 3 n; never reached on the thumb's problems).
+NNLS_ITER_PER_COLUMN = 3
+NNLS_ITER_EXTRA = 3
 #: Reason of each status code (``BatchResult.status``).
 STATUS_REASONS = {
     SOLVED: "solved: equilibrium residual and KKT conditions hold",
@@ -135,14 +140,15 @@ def nnls(A, b):  # noqa: N803
     passive = np.zeros(c, dtype=bool)
     scale = float(np.max(np.abs(A) * np.abs(b)[:, None], initial=0.0))
     wtol = NNLS_WTOL * (scale if scale > 0 else 1.0)
-    for _ in range(3 * c + 3):
+    cap = NNLS_ITER_PER_COLUMN * c + NNLS_ITER_EXTRA
+    for _ in range(cap):
         w = A.T @ (b - A @ x)
         cand = np.where(~passive & (w > wtol), w, -np.inf)
         if not np.isfinite(cand.max(initial=-np.inf)):
             break
         best = int(np.argmax(cand))
         passive[best] = True
-        for _ in range(3 * c + 3):
+        for _ in range(cap):
             idx = np.flatnonzero(passive)
             ap = A[:, idx]
             nmat = ap.T @ ap

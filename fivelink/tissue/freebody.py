@@ -20,6 +20,7 @@ model's scaphoid); each supplies only the net wrench on it. This module holds th
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..exceptions import FivelinkError
+from ..exceptions import FivelinkError, InvalidValue, UnknownName
 from ..units import MM
 from .body import cross, matrix_to_quat, quat_rate, quat_to_matrix, rotvec_to_matrix
 
@@ -125,6 +126,38 @@ class _Progress:
             self.bar.close()
 
 
+#: The integration methods of :func:`integrate` (``scipy.integrate.solve_ivp``'s).
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+class _Diverged(Exception):
+    """The right-hand side was not finite at ``t`` [s] (stops ``solve_ivp`` at once: LSODA
+    would otherwise loop on an infinite derivative)."""
+
+    def __init__(self, t: float) -> None:
+        super().__init__(t)
+        self.t = float(t)
+
+
+def check_times(t_out: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Output times [s] as an array: at least one, finite, strictly increasing; else one
+    :class:`~fivelink.exceptions.InvalidValue` saying which."""
+    try:
+        t = np.asarray(t_out, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidValue(f"output times must be numbers of seconds, got {t_out!r}") from None
+    if t.ndim != 1 or t.size == 0:
+        raise InvalidValue(f"output times must be a non-empty list of seconds, got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise InvalidValue(f"output times must be finite, got {t.tolist()}")
+    if np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise InvalidValue(
+            f"output times must increase, got {t[k]:g} s then {t[k + 1]:g} s (at {k}, {k + 1})"
+        )
+    return t
+
+
 def integrate(
     rhs: Callable[[float, np.ndarray], np.ndarray],
     y0: np.ndarray,
@@ -153,7 +186,9 @@ def integrate(
     """
     from scipy.integrate import solve_ivp
 
-    t_out = np.asarray(t_out, dtype=float)
+    if method not in METHODS:
+        raise UnknownName("integration method", method, METHODS)
+    t_out = check_times(t_out)
     if pieces is not None:
         edges = np.asarray(pieces, dtype=float)
         if stop is not None:
@@ -167,7 +202,11 @@ def integrate(
 
     def counted(t: float, y: np.ndarray) -> np.ndarray:
         counter[0] += 1
-        return rhs(t, y)
+        dy = rhs(t, y)
+        # NaN or inf anywhere (a sum of finite floats stays finite; Python's sum: ~0.5 us)
+        if not math.isfinite(sum(dy.tolist())):
+            raise _Diverged(t)
+        return dy
 
     bar = _Progress(progress, float(t_out[-1]))
     ts, ys = [float(t_out[0])], [np.asarray(y0, dtype=float)]
@@ -175,13 +214,19 @@ def integrate(
     wall = time.perf_counter()
 
     def solve(t0: float, t1: float, y: np.ndarray, **kw):
-        sol = solve_ivp(
-            counted, (t0, t1), y, method=method, rtol=rtol, atol=atol, max_step=max_step, **kw
-        )
-        if not sol.success:
-            bar.close()
+        try:
+            sol = solve_ivp(
+                counted, (t0, t1), y, method=method, rtol=rtol, atol=atol, max_step=max_step, **kw
+            )
+        except _Diverged as exc:
             raise FivelinkError(
-                f"{what} simulation did not converge at t = {t0:.3f} s: {sol.message}"
+                f"{what} simulation diverged at t = {exc.t:.6g} s: the state's derivative is "
+                "not a finite number (NaN or infinite forces)"
+            ) from None
+        if not sol.success:
+            at = float(sol.t[-1]) if sol.t.size else t0  # the last accepted step
+            raise FivelinkError(
+                f"{what} simulation did not converge at t = {at:.6g} s: {sol.message}"
             )
         return sol
 
@@ -203,9 +248,11 @@ def integrate(
                     break
         else:
             state = ys[0]
-            for t0, t1 in zip(edges[:-1], edges[1:], strict=True):
+            # each later output time in exactly one piece, (edges[j], edges[j + 1]]
+            piece_of = np.searchsorted(edges, t_out[1:], side="left") - 1
+            for j, (t0, t1) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
                 sol = solve(float(t0), float(t1), state, dense_output=True)
-                for tk in t_out[(t_out > t0) & (t_out <= t1 + 1e-12)]:
+                for tk in t_out[1:][piece_of == j]:
                     ys.append(sol.sol(tk))
                     ts.append(float(tk))
                 state = sol.y[:, -1]
