@@ -33,11 +33,13 @@ from .forces import (
 from .kernel.posture_map import PostureMap, scaled_equilibrium
 from .model import check_q
 from .paths import PathModel, check_margins, node_forces
+from .records import fast_init
 from .spec import JOINT_NAMES, Posture
 from .statics import AppliedLoad
 from .units import CM2, DEG, MM, N_MM
 
 
+@fast_init
 @dataclass(frozen=True)
 class StressProblem:
     """Everything a backend needs, and what the report needs to explain it.

@@ -26,10 +26,12 @@ import numpy as np
 from .kernel.posture_map import PostureMap
 from .paths import PathModel
 from .problem import tendon_node_forces
+from .records import fast_init
 from .solution import Solution
 from .spec import SURFACE_NAMES
 
 
+@fast_init
 @dataclass(frozen=True)
 class JointReaction:
     """Reaction of a proximal bone's distal surface on the distal part of the thumb.

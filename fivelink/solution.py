@@ -8,6 +8,7 @@ import numpy as np
 
 from .exceptions import SolverFailed
 from .problem import StressProblem
+from .records import fast_init
 from .tolerances import residual_tolerance
 from .units import CM2
 
@@ -30,6 +31,7 @@ def plausible_stress(capacity: str) -> float:
     return PLAUSIBLE_STRESS_N_PER_CM2 if cs is None else cs.specific_tension
 
 
+@fast_init
 @dataclass(frozen=True)
 class Solution:
     """Muscle forces at the optimum and how they were found.

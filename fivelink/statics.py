@@ -19,8 +19,10 @@ else:
     from ._lazy import pinocchio as pin
 
 from .model import ThumbModel, body_placements, dof_axes, pinocchio_q
+from .records import fast_init
 
 
+@fast_init
 @dataclass(frozen=True)
 class AppliedLoad:
     """The external load in the world (trapezium) frame at a posture.

@@ -29,6 +29,7 @@ from .model import build_thumb_model
 from .paths import PathModel, compile_paths
 from .problem import build_problem, checked_inputs, problem_at, problem_columns
 from .reactions import JointReaction, joint_reactions, reactions_from
+from .records import fast_init
 from .solution import Solution
 from .solvers import SOLVERS, kernel_solution, solve
 from .solvers.exact import solved_status
@@ -232,6 +233,7 @@ def whatif_scenarios(
 # --------------------------------------------------------------------------- outcomes
 
 
+@fast_init
 @dataclass(frozen=True)
 class Outcome:
     """One (scenario, posture, load): solved, or why not.
