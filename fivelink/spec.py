@@ -8,6 +8,7 @@ Arrays are read-only.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -60,8 +61,10 @@ def _by_fields(self: Any) -> tuple[Any, tuple[Any, ...]]:
     """``__reduce__`` of a frozen record: pickled (and deep-copied) as its constructor's
     arguments, so that its checks run again and its arrays are read-only again (a mapping
     proxy, which cannot be pickled, goes as a dict)."""
-    values = (getattr(self, f.name) for f in fields(self) if f.init)
-    return type(self), tuple(dict(v) if isinstance(v, MappingProxyType) else v for v in values)
+    values = {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+    kwargs = {k: dict(v) if isinstance(v, MappingProxyType) else v for k, v in values.items()}
+    cls: type = type(self)
+    return functools.partial(cls, **kwargs), ()  # by keyword: kw_only subclasses too
 
 
 @dataclass(frozen=True)

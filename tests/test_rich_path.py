@@ -7,6 +7,7 @@ same checks passing, and the same outcomes where the kernel does not solve."""
 from __future__ import annotations
 
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from fivelink.model import check_q
 from fivelink.problem import build_problem
 from fivelink.reactions import joint_reactions
 from fivelink.solvers import solve
+from fivelink.spec import Posture
 
 from .conftest import random_q
 
@@ -257,3 +259,20 @@ def test_records_pickle_and_copy_with_their_checks(skeleton, task_postures):
     sk = pickle.loads(pickle.dumps(skeleton))
     assert [j.name for j in sk.joints] == [j.name for j in skeleton.joints]
     assert not sk.joints[0].point.flags.writeable
+
+
+@dataclass(frozen=True, kw_only=True)
+class NotedPosture(Posture):
+    """A user's record on a spec record: keyword-only fields of its own."""
+
+    note: str = ""
+
+
+def test_a_keyword_only_subclass_of_a_record_pickles(task_postures):
+    import pickle
+
+    p = task_postures["key-pinch"]
+    noted = NotedPosture(name=p.name, angles=p.angles, load=p.load, note="mine")
+    again = pickle.loads(pickle.dumps(noted))
+    assert type(again) is NotedPosture and again.note == "mine"
+    assert dict(again.angles) == dict(p.angles) and not again.load.point.flags.writeable

@@ -394,3 +394,16 @@ def test_cmc_sweep_on_forked_workers_equals_direct_runs(tmp_path):
         parse_study(text.replace("0.15", "-1"), tmp_path / "c.toml")
     with pytest.raises(DataFileError, match="key 'simulation.speed': unknown key; valid: ligament_prestrain"):
         parse_study(text + "speed = 2\n", tmp_path / "c.toml")
+
+
+def test_an_executor_entry_point_that_does_not_load_is_one_error(monkeypatch):
+    import importlib.metadata as md
+
+    from fivelink.studies import executor_for
+    from fivelink.studies import executors as ex
+
+    broken = md.EntryPoint("broken", "nosuchmodule.sub:Thing", ex.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(md, "entry_points", lambda group=None: [broken] if group == ex.ENTRY_POINT_GROUP else [])
+    with pytest.raises(FivelinkError, match="executor 'broken' .* does not load: ModuleNotFoundError"):
+        executor_for(name="broken")
+    assert "broken" not in ex.EXECUTORS

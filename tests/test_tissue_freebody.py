@@ -238,3 +238,29 @@ def test_helical_axis_of_a_screw_motion():
     assert ax.slide == pytest.approx(0.003, abs=1e-12)
     assert helical_axis(r0, p0, r0, p0 + 0.001) is None  # a translation has no axis
     np.testing.assert_allclose(rotvec_to_matrix(matrix_to_rotvec(r1)), r1, atol=1e-14)
+
+
+def test_what_solve_ivp_takes_still_works():
+    # a derivative as a list, a solver class, large finite derivatives: as solve_ivp takes them
+    from scipy.integrate import RK45
+
+    rest = freebody.FreeBody(MASS, INERTIA).state(np.eye(3), np.zeros(3))
+    run = freebody.integrate(lambda _t, _y: [1.0] + [0.0] * 12, rest, [0.0, 1.0])
+    assert run.positions[-1][0] == pytest.approx(1.0)
+    run = freebody.integrate(_diverging(9.0, 0.0), rest, [0.0, 1.0], method=RK45)
+    assert run.positions[-1][0] == pytest.approx(1.0)
+    huge = np.zeros(13)
+    huge[0] = huge[1] = 1e308  # finite, though their sum is not
+    with np.errstate(over="ignore", invalid="ignore"):  # SciPy's step-size estimate overflows
+        run = freebody.integrate(lambda _t, _y: huge, rest, [0.0, 1e-300])
+    assert np.isfinite(run.states).all()
+
+
+def test_the_output_times_error_is_short():
+    from fivelink.exceptions import InvalidValue
+
+    rest = freebody.FreeBody(MASS, INERTIA).state(np.eye(3), np.zeros(3))
+    t = np.r_[np.linspace(0.0, 1.0, 100_000), np.nan]
+    with pytest.raises(InvalidValue, match=r"got nan at 100000 \(of 100001\)") as err:
+        freebody.integrate(_diverging(9.0, 0.0), rest, t)
+    assert len(str(err.value)) < 100

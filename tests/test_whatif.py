@@ -241,3 +241,13 @@ def test_an_unknown_transfer_name_lists_the_shipped_ones(capsys, tendons):
     assert main(["report", "--transfer", "nope"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Unknown transfer 'nope'" in err
+
+
+def test_scenarios_under_different_criteria_say_each_cells_criterion(skeleton, tendons, task_postures):
+    from fivelink.report.whatif import format_scenarios
+    from fivelink.study import Scenario
+
+    scenarios = [Scenario("a", criterion="squared-force"), Scenario("b", criterion="squared-stress")]
+    text = format_scenarios(fl.run(skeleton, tendons, [task_postures["key-pinch"]], scenarios=scenarios))
+    row = next(ln for ln in text.splitlines() if ln.startswith("criterion"))
+    assert "squared-force" in row and "N^2" in row and "squared-stress" in row and "(N/cm^2)^2" in row

@@ -33,6 +33,14 @@ def _force_cell(o: Outcome, muscle: str) -> str:
     return f"{o.forces()[muscle]:.1f}" if muscle in o.paths.names else ""
 
 
+def _criterion_cell(o: Outcome) -> str:
+    if not o.ok:
+        return "-"
+    sol = o.solved()
+    crit = sol.problem.criterion
+    return f"{crit.name} {sol.objective:.6g} {crit.unit}"
+
+
 def _unbalanced(o: Outcome) -> str:
     d = o.diagnosis
     if d is None:  # a solver failure, not an unbalanced load
@@ -66,12 +74,14 @@ def format_scenarios(study: Study, load_n: float | None = None) -> str:
                 [label]
                 + [f"{np.linalg.norm(o.reactions[surf].force):.1f}" if o.ok else "-" for o in cols]
             )
-        crit = next((o.solved().problem.criterion for o in cols if o.ok), None)
-        if crit is not None:
+        crits = {(c.name, c.unit) for c in (o.solved().problem.criterion for o in cols if o.ok)}
+        if len(crits) == 1:  # one criterion: its name and unit label the row
+            name, unit = crits.pop()
             rows.append(
-                [f"{crit.name} [{crit.unit}]"]
-                + [f"{o.solved().objective:.4g}" if o.ok else "-" for o in cols]
+                [f"{name} [{unit}]"] + [f"{o.solved().objective:.6g}" if o.ok else "-" for o in cols]
             )
+        elif crits:  # scenarios under different criteria: each cell says its own
+            rows.append(["criterion"] + [_criterion_cell(o) for o in cols])
         out.append(format_table(["muscle force [N]", *labels], rows))
         for lab, o in zip(labels, cols, strict=True):
             if not o.ok:

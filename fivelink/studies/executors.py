@@ -188,7 +188,13 @@ def _installed(name: str) -> None:
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name == name and name not in EXECUTORS:
-            EXECUTORS[name] = ep.load()
+            try:
+                EXECUTORS[name] = ep.load()
+            except Exception as exc:  # an installed package's import error: one line
+                raise FivelinkError(
+                    f"executor '{name}' (entry point {ep.value} of {ENTRY_POINT_GROUP}) does not "
+                    f"load: {type(exc).__name__}: {exc}"
+                ) from None
 
 
 def executor_names() -> list[str]:

@@ -149,7 +149,8 @@ def check_times(t_out: Sequence[float] | np.ndarray) -> np.ndarray:
     if t.ndim != 1 or t.size == 0:
         raise InvalidValue(f"output times must be a non-empty list of seconds, got shape {t.shape}")
     if not np.all(np.isfinite(t)):
-        raise InvalidValue(f"output times must be finite, got {t.tolist()}")
+        k = int(np.argmin(np.isfinite(t)))
+        raise InvalidValue(f"output times must be finite, got {t[k]} at {k} (of {t.size})")
     if np.any(np.diff(t) <= 0):
         k = int(np.argmax(np.diff(t) <= 0))
         raise InvalidValue(
@@ -163,7 +164,7 @@ def integrate(
     y0: np.ndarray,
     t_out: Sequence[float] | np.ndarray,
     *,
-    method: str = "RK45",
+    method: str | type = "RK45",
     rtol: float = 1e-3,
     atol: float | np.ndarray = 1e-6,
     max_step: float = np.inf,
@@ -184,10 +185,11 @@ def integrate(
     position)`` runs at its end (a model updating itself between pieces). ``what`` names the
     model in errors; a failed step is a :class:`FivelinkError` with its time.
     """
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import OdeSolver, solve_ivp
 
-    if method not in METHODS:
-        raise UnknownName("integration method", method, METHODS)
+    solver_class = isinstance(method, type) and issubclass(method, OdeSolver)
+    if not solver_class and method not in METHODS:  # a name, or solve_ivp's OdeSolver class
+        raise UnknownName("integration method", str(method), METHODS)
     t_out = check_times(t_out)
     if pieces is not None:
         edges = np.asarray(pieces, dtype=float)
@@ -202,9 +204,10 @@ def integrate(
 
     def counted(t: float, y: np.ndarray) -> np.ndarray:
         counter[0] += 1
-        dy = rhs(t, y)
-        # NaN or inf anywhere (a sum of finite floats stays finite; Python's sum: ~0.5 us)
-        if not math.isfinite(sum(dy.tolist())):
+        dy = np.asarray(rhs(t, y), dtype=float)
+        # NaN or inf anywhere makes the sum non-finite (Python's sum: ~0.5 us); a sum that
+        # overflows from finite values is told apart by the element-wise test
+        if not math.isfinite(sum(dy.tolist())) and not np.isfinite(dy).all():
             raise _Diverged(t)
         return dy
 
