@@ -212,6 +212,7 @@ def main() -> None:
     for q in qs:
         solver(q, LOAD_N)
     t_single = (time.perf_counter() - t0) / N_FRAMES
+    fl.solve_posture(pm, posture, q=qs[0], load_n=LOAD_N)  # warm (its kernel solver made once)
     t0 = time.perf_counter()
     for q in qs[:200]:
         fl.solve_posture(pm, posture, q=q, load_n=LOAD_N)  # an unbalanced frame: ok = False

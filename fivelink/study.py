@@ -313,7 +313,7 @@ def solve_posture(
     """Build, solve and compute the reactions of one posture on compiled ``paths`` (the
     scenario's model edits already applied to them). A load that cannot be balanced gives an
     outcome with ``ok = False``; every other error raises."""
-    sc = scenario or Scenario()
+    sc = scenario or _scenario_for()  # the default one, made once (a scenario is frozen)
     if sc.friction > 0 or sc.passive:
         kwargs: dict[str, Any] = {
             "q": q,
