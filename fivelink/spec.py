@@ -57,6 +57,32 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _same(a: Any, b: Any) -> bool:
+    """Equal values of a record's field: arrays by shape and value, tuples and mappings item
+    by item, anything else (nested records too) by its own ``==``."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (
+            isinstance(a, np.ndarray)
+            and isinstance(b, np.ndarray)
+            and a.shape == b.shape
+            and bool(np.array_equal(a, b))
+        )
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return bool(a == b)
+
+
+def _eq_by_fields(self: Any, other: object) -> bool:
+    """``__eq__`` of a frozen record with array fields: the dataclass's compares tuples of
+    fields, and an array's ``==`` has no truth value (two loads of one posture raised)."""
+    names = [f.name for f in fields(self) if f.compare]
+    if other.__class__ is not self.__class__:
+        return NotImplemented
+    return all(_same(getattr(self, n), getattr(other, n)) for n in names)
+
+
 def _by_fields(self: Any) -> tuple[Any, tuple[Any, ...]]:
     """``__reduce__`` of a frozen record: pickled (and deep-copied) as its constructor's
     arguments, so that its checks run again and its arrays are read-only again (a mapping
@@ -91,6 +117,7 @@ class Joint:
     range_source: str = ""
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "point", _frozen(self.point))
@@ -107,6 +134,7 @@ class Landmark:
     source: str = ""
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", _frozen(self.position))
@@ -140,6 +168,7 @@ class Surface:
     source: str = ""
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre", _frozen(self.centre))
@@ -166,6 +195,7 @@ class Skeleton:
     bone_radii: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "landmarks", MappingProxyType(dict(self.landmarks)))
@@ -211,6 +241,7 @@ class ControlPoint:
     source: str
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", _frozen(self.position))
@@ -264,6 +295,7 @@ class Tendon:
     path: str = ""
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pcsa", MappingProxyType(dict(self.pcsa)))
@@ -354,6 +386,7 @@ class Load:
     angle: float | None = None  # [rad], in ``plane`` from its first vector
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "point", _frozen(self.point))
@@ -386,6 +419,7 @@ class Posture:
     extra: Mapping[str, str] = field(default_factory=dict)
 
     __reduce__ = _by_fields
+    __eq__ = _eq_by_fields
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "angles", MappingProxyType(dict(self.angles)))

@@ -276,3 +276,16 @@ def test_a_keyword_only_subclass_of_a_record_pickles(task_postures):
     again = pickle.loads(pickle.dumps(noted))
     assert type(again) is NotedPosture and again.note == "mine"
     assert dict(again.angles) == dict(p.angles) and not again.load.point.flags.writeable
+
+
+def test_records_with_arrays_compare_by_value(task_postures):
+    # the dataclass's == compared tuples holding arrays: two loads of one posture raised
+    import dataclasses
+
+    a, b = fl.load_posture("key-pinch"), fl.load_posture("key-pinch")
+    assert a == b and a != task_postures["tip-pinch"]
+    assert [task_postures["tip-pinch"], b].index(a) == 1
+    assert fl.load_skeleton() == fl.load_skeleton() != fl.load_skeleton("spherical-cmc")
+    assert fl.load_tendons() == fl.load_tendons()
+    moved = dataclasses.replace(a.load, point=a.load.point + 1e-9)
+    assert moved != a.load and dataclasses.replace(a, load=moved) != a
