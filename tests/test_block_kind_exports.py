@@ -16,7 +16,7 @@ from fivelink import blocks
 from fivelink.spec import JOINT_NAMES, Block
 from tests.test_export import evaluate
 
-LETTER = "D"  # a letter no other test registers: the compiled kernel is keyed by the letter
+LETTER = "D"  # a letter no other test registers (the compiled kernel is keyed by it, and its file)
 
 
 def _doubled(points):

@@ -450,3 +450,33 @@ def test_the_library_key_follows_the_python_the_kernel_is_generated_from(monkeyp
     assert build.library_key("x", "gcc") == key
     (fake / "e.py").write_text((fake / "e.py").read_text() + "\n# a changed kind\n")
     assert build.library_key("x", "gcc") != key
+
+
+def test_the_library_key_follows_a_block_kind_registered_from_outside(tmp_path):
+    # a plugin's kind: a change to its code (not only its letter) is a new compiled library
+    import importlib.util
+
+    from fivelink import blocks
+    from fivelink.kernel import build
+
+    plugin = tmp_path / "my_kind.py"
+    plugin.write_text(
+        "from fivelink.blocks import length_a\n\n"
+        "def length(block, positions, radius):\n"
+        "    return length_a([positions[p] for p in block.points])\n"
+    )
+    spec = importlib.util.spec_from_file_location("my_kind", plugin)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    before = build.library_key("x", "gcc")
+    blocks.register(blocks.BlockKind("Q", "a plugin's polyline", module.length,
+                                     lambda b, at, *_: np.array([at(p) for p in b.points]),
+                                     polyline=True, invalid="a zero-length segment"))  # fmt: skip
+    try:
+        key = build.library_key("x", "gcc")
+        assert key != before and build.library_key("x", "gcc") == key
+        plugin.write_text(plugin.read_text() + "\n# the plugin changed\n")
+        assert build.library_key("x", "gcc") != key
+    finally:
+        del blocks.BLOCK_KINDS["Q"]
+    assert build.library_key("x", "gcc") == before

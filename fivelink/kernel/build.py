@@ -64,15 +64,44 @@ def _generator_text() -> str:
     return "\n".join(f"{f.name}\n{f.read_text()}" for f in files)
 
 
+def _outside_kinds_text() -> str:
+    """The code of every block kind registered from outside the package: the file of its
+    length function (its bytecode where it has none), so that a changed outside kind is a new
+    library too, not only a changed letter. Nothing for the package's own kinds."""
+    import inspect
+
+    from ..blocks import BLOCK_KINDS
+
+    parts = []
+    for letter, kind in BLOCK_KINDS.items():
+        fn = kind.length
+        if getattr(fn, "__module__", "").startswith("fivelink.blocks."):
+            continue  # the package's own: in _generator_text
+        try:
+            found = inspect.getsourcefile(fn)
+        except TypeError:  # a built-in or C function
+            found = None
+        path = Path(found) if found else None
+        if path is not None and path.is_file():
+            text = path.read_text()
+        else:
+            code = getattr(fn, "__code__", None)
+            text = repr((code.co_code, code.co_consts, code.co_names)) if code else repr(fn)
+        parts.append(f"{letter}\n{text}")
+    return "\n".join(parts)
+
+
 def library_key(structure_key: str, cc: str) -> str:
     """Hash of the structure, the kernel source, its generated ``fl_config.h``, the Python it
-    is generated from (:data:`GENERATOR_SOURCES`), the compiler and the flags."""
+    is generated from (:data:`GENERATOR_SOURCES`, and the code of block kinds registered from
+    outside the package), the compiler and the flags."""
     text = "\n".join(
         [
             structure_key,
             KERNEL_C.read_text(),
             config_header(),
             _generator_text(),
+            _outside_kinds_text(),
             cc,
             " ".join(CFLAGS),
         ]
