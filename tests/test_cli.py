@@ -434,3 +434,12 @@ def test_the_entry_point_still_flushes_and_runs_exit_handlers():
                          text=True)  # fmt: skip
     assert bad.returncode == 1 and bad.stdout == "exit handler ran\n"
     assert bad.stderr.startswith("fivelink: error:") and bad.stderr.count("\n") == 1
+
+
+def test_no_command_is_one_line_listing_the_commands(capsys):
+    from fivelink.cli import GROUPS
+
+    assert main([]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("fivelink: error: give a command: postures, ")
+    assert all(c in err for cs in GROUPS.values() for c in cs)

@@ -94,6 +94,9 @@ class _CommandParser(Parser):
 
     def parse_known_args(self, args=None, namespace=None):
         argv = list(sys.argv[1:] if args is None else args)
+        if all(a.startswith("-") for a in argv) and not {"-h", "--help", "--version"} & set(argv):
+            commands = ", ".join(c for cs in GROUPS.values() for c in cs)
+            self.error(f"give a command: {commands} (fivelink --help says what each does)")
         found = self._command_for(argv)
         if found is None:
             self.add_groups(GROUPS)
