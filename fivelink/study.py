@@ -352,8 +352,6 @@ def _on_kernel(paths, posture, sc: Scenario, load_n, q, allow_out_of_range) -> O
     geometry, a near-degenerate QP for the general backends)."""
     fs = sc.settings
     q, load_n, overridden = checked_inputs(paths, posture, q, load_n, fs, check_angles=False)
-    if q.shape != (len(paths.thumb.skeleton.joints),):
-        return None  # the general path says what is wrong with the angles
     solver = _kernel_solver(paths, fs, posture.load, check_range=not allow_out_of_range)
     ans = solver.answer(q, load_n)  # angles not finite or out of range: not SOLVED
     if ans is None or ans.status != SOLVED:

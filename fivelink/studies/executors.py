@@ -80,6 +80,8 @@ class DaskExecutor:
     """Dask distributed: a running scheduler, or a LocalCluster of ``workers`` processes."""
 
     name = "dask"
+    #: Why it takes no option of the command line's that it does not (said with the refusal).
+    option_notes = {"threads": "Dask workers run one thread each"}
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
         if (scheduler is None) == (workers is None):
@@ -229,7 +231,8 @@ def executor_for(scheduler: str | None = None, workers: int | None = None,
     takes = _keywords(factory)
     refused = [k for k in given if takes is not None and k not in takes]
     if refused:
-        why = "; Dask workers run one thread each" if name == "dask" and "threads" in refused else ""
+        note = getattr(factory, "option_notes", {}).get(refused[0])
+        why = f"; {note}" if note else ""
         raise InvalidValue(
             f"the {name} executor takes no --{refused[0]}{why} (it takes: "
             f"{', '.join(f'--{k}' for k in sorted(takes or ())) or 'no options'})"
